@@ -1,0 +1,124 @@
+"""Command line: ``ridepsd predict`` and ``ridepsd validate``.
+
+Units at this edge: speed in km/h (``--speed-kmh``), everything printed in SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import __version__
+from .grids import frequency_grid
+from .params import ParameterError, default_parameters, load_parameters
+from .spectra import spectrum_by_name, spectrum_names
+
+__all__ = ["main"]
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ridepsd",
+        description="Random vibration of a railway vehicle on an infinite periodic track.",
+    )
+    parser.add_argument("--version", action="version", version=f"ridepsd {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    predict = commands.add_parser("predict", help="PSDs and standard deviations at one speed")
+    predict.add_argument("--model", choices=["fixed"], default="fixed")
+    predict.add_argument("--speed-kmh", type=_positive_float, required=True)
+    source = predict.add_mutually_exclusive_group()
+    source.add_argument(
+        "--track-class",
+        type=int,
+        choices=range(1, 7),
+        metavar="{1..6}",
+        help="FRA class with the paper's short-wave spectrum (default 6)",
+    )
+    source.add_argument("--spectrum", choices=spectrum_names(), help="named spectrum instead")
+    predict.add_argument("--params", help="parameter file (TOML); default: the paper's")
+    predict.add_argument("--m", type=int, default=20, help="propagation constants (default 20)")
+    predict.add_argument("--f-min", type=_positive_float, default=0.5, help="Hz (default 0.5)")
+    predict.add_argument("--f-max", type=_positive_float, default=2000.0, help="Hz (default 2000)")
+    predict.add_argument("--n-freq", type=int, default=1200, help="log grid points (default 1200)")
+    predict.add_argument("--json", metavar="FILE", help="write frequencies, PSDs and stds")
+    predict.add_argument("--plot", metavar="FILE", help="write a PNG of the PSDs")
+
+    validate = commands.add_parser("validate", help="compare with the paper's published numbers")
+    validate.add_argument("case", choices=["fixed"], help="fixed: section 6.2 / Table 4")
+    validate.add_argument("--params", help="parameter file (TOML); default: the paper's")
+    return parser
+
+
+def _parameters(path: str | None):
+    return load_parameters(path) if path else default_parameters()
+
+
+def _predict(args) -> int:
+    from .fixed import predict_fixed
+
+    params = _parameters(args.params)
+    name = args.spectrum or f"fra{args.track_class or 6}"
+    spectrum = spectrum_by_name(name)
+    speed = args.speed_kmh / 3.6
+    if args.f_min >= args.f_max:
+        raise ValueError(f"--f-min {args.f_min} must be below --f-max {args.f_max}")
+    grid = frequency_grid(
+        args.f_min,
+        args.f_max,
+        args.n_freq,
+        speed_mps=speed,
+        sleeper_spacing_m=params.track.sleeper_spacing_m,
+        discontinuities_hz=spectrum.switch_frequencies_hz(speed),
+    )
+    result = predict_fixed(params, speed, spectrum, grid, m=args.m)
+    print(
+        f"model {result.model}, {args.speed_kmh:g} km/h, spectrum {name}, "
+        f"{grid.size} frequencies {args.f_min:g}-{args.f_max:g} Hz, m = {args.m}"
+    )
+    print(f"{'channel':<16}{'std':>14}  unit   peak PSD at (Hz)")
+    for channel_name, c in result.channels.items():
+        f_peak, _ = result.peak(channel_name)
+        print(f"{channel_name:<16}{c.std:>14.6g}  {c.unit:<6} {f_peak:10.3f}")
+    if args.json:
+        result.write_json(args.json)
+        print(f"wrote {args.json}")
+    if args.plot:
+        result.plot(path=args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _validate(args) -> int:
+    from .paper import compare_fixed_model, format_rows
+
+    rows = compare_fixed_model(_parameters(args.params))
+    print("Fixed-vehicle model vs the paper (100 km/h, fra6, 0.5-2000 Hz, m = 20)")
+    print(format_rows(rows))
+    return 0 if all(r.within for r in rows) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``ridepsd`` console script; returns the exit code."""
+    args = _build_parser().parse_args(argv)
+    try:
+        if args.command == "predict":
+            return _predict(args)
+        return _validate(args)
+    except (ParameterError, ValueError) as error:
+        print(f"ridepsd: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""Frequency grids for response PSDs and their integration to variances.
+
+A log grid alone misses narrow features (DESIGN.md pitfall 6): the grid adds dense
+points around the P2 wheel-track resonance (about 40-70 Hz), around every multiple of
+the sleeper-passing frequency v/l (parametric peaks of the moving model), and both
+sides of every discontinuity of the input spectrum (the 1 m wavelength switch of the
+paper's combined spectrum), so that a trapezoidal integral sees the jump exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["frequency_grid", "integrate_psd"]
+
+P2_BAND_HZ = (40.0, 70.0)
+P2_BAND_STEP_HZ = 0.05
+_PASSING_REL_OFFSETS = np.array([-0.02, -0.01, -0.004, 0.0, 0.004, 0.01, 0.02])
+
+
+def frequency_grid(
+    f_min_hz: float = 0.5,
+    f_max_hz: float = 2000.0,
+    n_log: int = 1200,
+    speed_mps: float | None = None,
+    sleeper_spacing_m: float | None = None,
+    discontinuities_hz: tuple[float, ...] = (),
+) -> np.ndarray:
+    """Sorted frequency grid in Hz, from ``f_min_hz`` to ``f_max_hz`` inclusive.
+
+    Parameters
+    ----------
+    f_min_hz, f_max_hz : float
+        Band limits, Hz (0 < f_min < f_max).
+    n_log : int
+        Number of log-spaced base points.
+    speed_mps, sleeper_spacing_m : float, optional
+        If both are given, points are added around every multiple of v/l in the band.
+    discontinuities_hz : tuple of float
+        Frequencies where the input PSD jumps; each becomes a grid point followed by the
+        next representable float, so the integral has no smeared jump.
+    """
+    if not (0.0 < f_min_hz < f_max_hz) or not np.isfinite(f_max_hz):
+        raise ValueError(f"band ({f_min_hz!r}, {f_max_hz!r}) Hz: need 0 < f_min < f_max")
+    if n_log < 2:
+        raise ValueError(f"n_log = {n_log!r}: need at least 2 points")
+    parts = [np.geomspace(f_min_hz, f_max_hz, n_log)]
+    lo, hi = P2_BAND_HZ
+    parts.append(np.arange(lo, hi + 0.5 * P2_BAND_STEP_HZ, P2_BAND_STEP_HZ))
+    if speed_mps is not None and sleeper_spacing_m is not None:
+        passing_hz = speed_mps / sleeper_spacing_m
+        multiples = passing_hz * np.arange(1, int(f_max_hz / passing_hz) + 2)
+        parts.append((multiples[:, None] * (1.0 + _PASSING_REL_OFFSETS)).ravel())
+    for f in discontinuities_hz:
+        parts.append(np.array([f, np.nextafter(f, np.inf)]))
+    grid = np.unique(np.concatenate(parts))
+    return grid[(grid >= f_min_hz) & (grid <= f_max_hz)]
+
+
+def integrate_psd(psd_per_hz: np.ndarray, frequencies_hz: np.ndarray) -> np.ndarray:
+    """Variance = trapezoidal integral of a one-sided per-Hz PSD over the last axis."""
+    return np.trapezoid(psd_per_hz, frequencies_hz, axis=-1)

@@ -1,0 +1,24 @@
+"""Shared test setup.
+
+ROS isolation is set before anything can import rclpy: in-process tests never send
+discovery traffic (OFF); tests that start other processes get LOCALHOST and a domain
+of their own per test process.
+"""
+
+import os
+import tempfile
+
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 90 + 1))
+os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="ridepsd-roslog-"))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def params():
+    """The paper's parameter set (Tables 1-2, half model)."""
+    from ridepsd.params import default_parameters
+
+    return default_parameters()

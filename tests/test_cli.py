@@ -1,0 +1,70 @@
+"""The ridepsd command line."""
+
+import json
+
+import pytest
+
+from ridepsd.cli import main
+
+
+def test_predict_fixed_writes_json_and_plot(tmp_path, capsys):
+    out_json, out_png = tmp_path / "r.json", tmp_path / "r.png"
+    code = main(
+        [
+            "predict",
+            "--model",
+            "fixed",
+            "--speed-kmh",
+            "100",
+            "--track-class",
+            "6",
+            "--n-freq",
+            "300",
+            "--json",
+            str(out_json),
+            "--plot",
+            str(out_png),
+        ]
+    )
+    assert code == 0
+    data = json.loads(out_json.read_text())
+    assert set(data["channels"]) >= {
+        "body_acc",
+        "bogie1_acc",
+        "wheel1_force",
+        "wheel2_force",
+        "rail1_acc",
+        "sleeper1_acc",
+        "ballast1_acc",
+    }
+    for entry in data["channels"].values():
+        assert len(entry["psd"]) == len(data["frequencies_hz"])
+        assert entry["std"] > 0 and entry["unit"] in ("m/s^2", "rad/s^2", "N")
+    assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "wheel1_force" in capsys.readouterr().out
+
+
+def test_predict_reports_a_bad_parameter_file_clearly(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[vehicle]\n")
+    assert main(["predict", "--speed-kmh", "100", "--params", str(bad)]) == 2
+    assert "missing" in capsys.readouterr().err
+
+
+def test_predict_refuses_an_inverted_band(capsys):
+    assert main(["predict", "--speed-kmh", "100", "--f-min", "50", "--f-max", "10"]) == 2
+    assert "--f-min" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("speed", ["0", "-5", "fast", "inf"])
+def test_predict_refuses_bad_speeds(speed, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["predict", "--speed-kmh", speed])
+    assert exit_info.value.code == 2
+    assert "--speed-kmh" in capsys.readouterr().err
+
+
+def test_validate_fixed_prints_the_comparison_table(capsys):
+    assert main(["validate", "fixed"]) == 0
+    text = capsys.readouterr().out
+    assert "| B wheel1_force PSD peak" in text and "**out**" not in text

@@ -1,0 +1,77 @@
+"""The 10-dof half vehicle: structure of its matrices and exact hand-solvable cases."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from ridepsd.vehicle import WHEEL_DOFS, vehicle_matrices
+
+FREE = [0, 1, 2, 3, 4, 5]  # body and bogie dofs; the wheels are clamped on a rigid track
+
+
+@pytest.fixture(scope="module")
+def matrices(params):
+    return vehicle_matrices(params.vehicle)
+
+
+def test_matrices_are_symmetric(matrices):
+    for matrix in (matrices.mass, matrices.damping, matrices.stiffness):
+        np.testing.assert_array_equal(matrix, matrix.T)
+
+
+def test_mass_is_positive_definite_and_stiffness_only_has_the_rigid_modes(matrices):
+    assert np.all(np.linalg.eigvalsh(matrices.mass) > 0)
+    eig = np.linalg.eigvalsh(matrices.stiffness)
+    # a free vehicle has four zero-energy modes: the whole vehicle bouncing and pitching,
+    # and each bogie pitching rigidly with its two wheelsets (the secondary spring sits
+    # at the bogie centre)
+    scale = eig.max()
+    assert np.sum(np.abs(eig) < 1e-9 * scale) == 4
+    assert np.all(eig > -1e-9 * scale)
+    clamped = matrices.stiffness[np.ix_(FREE, FREE)]
+    assert np.all(np.linalg.eigvalsh(clamped) > 0)
+    assert np.all(np.linalg.eigvalsh(matrices.damping[np.ix_(FREE, FREE)]) > 0)
+
+
+def test_static_wheel_loads_under_gravity_equal_p0(params, matrices):
+    g = params.contact.gravity_m_per_s2
+    weight = -g * np.diag(matrices.mass).copy()
+    weight[[1, 3, 5]] = 0.0  # no gravity moment on pitch dofs
+    k = matrices.stiffness
+    u_free = np.linalg.solve(k[np.ix_(FREE, FREE)], weight[FREE])
+    wheels = list(WHEEL_DOFS)
+    reactions = k[np.ix_(wheels, FREE)] @ u_free - weight[wheels]
+    np.testing.assert_allclose(reactions, params.static_wheel_load_n, rtol=1e-12)
+
+
+def _two_dof_frequencies_hz(k, m):
+    # det(K - w^2 M) = 0 for 2x2 K and diagonal M, solved by the quadratic formula
+    a = m[0] * m[1]
+    b = -(k[0][0] * m[1] + k[1][1] * m[0])
+    c = k[0][0] * k[1][1] - k[0][1] ** 2
+    root = np.sqrt(b * b - 4 * a * c)
+    return np.sqrt(np.array([(-b - root) / (2 * a), (-b + root) / (2 * a)])) / (2 * np.pi)
+
+
+def test_rigid_track_bounce_and_pitch_frequencies_match_hand_formulas(params, matrices):
+    v = params.vehicle
+    kc, kt = v.secondary_stiffness_n_per_m, v.primary_stiffness_n_per_m
+    lc, lt = v.bogie_spacing_m / 2, v.wheelset_spacing_m / 2
+    # bounce: body on 2 secondary springs, bogies (moving together) on 4 primary springs
+    bounce = _two_dof_frequencies_hz(
+        [[2 * kc, -2 * kc], [-2 * kc, 2 * kc + 4 * kt]], [v.body_mass_kg, 2 * v.bogie_mass_kg]
+    )
+    # pitch: body pitch with the bogies bouncing in opposition
+    pitch = _two_dof_frequencies_hz(
+        [[2 * kc * lc**2, -2 * kc * lc], [-2 * kc * lc, 2 * kc + 4 * kt]],
+        [v.body_pitch_inertia_kgm2, 2 * v.bogie_mass_kg],
+    )
+    bogie_pitch = np.sqrt(2 * kt * lt**2 / v.bogie_pitch_inertia_kgm2) / (2 * np.pi)
+    expected = np.sort(np.concatenate([bounce, pitch, [bogie_pitch, bogie_pitch]]))
+    omega2 = scipy.linalg.eigh(
+        matrices.stiffness[np.ix_(FREE, FREE)],
+        matrices.mass[np.ix_(FREE, FREE)],
+        eigvals_only=True,
+    )
+    np.testing.assert_allclose(np.sqrt(omega2) / (2 * np.pi), expected, rtol=1e-10)
+    assert bounce[0] == pytest.approx(0.93, abs=0.02)  # about 0.93 Hz body bounce
