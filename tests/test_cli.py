@@ -8,6 +8,7 @@ from ridepsd.cli import main
 
 
 def test_predict_fixed_writes_json_and_plot(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
     out_json, out_png = tmp_path / "r.json", tmp_path / "r.png"
     code = main(
         [
