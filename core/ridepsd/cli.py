@@ -1,4 +1,4 @@
-"""Command line: ``ridepsd predict`` and ``ridepsd validate``.
+"""Command line: ``ridepsd predict``, ``ridepsd compare`` and ``ridepsd validate``.
 
 Units at this edge: speed in km/h (``--speed-kmh``), everything printed in SI.
 """
@@ -35,7 +35,7 @@ def _build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     predict = commands.add_parser("predict", help="PSDs and standard deviations at one speed")
-    predict.add_argument("--model", choices=["fixed"], default="fixed")
+    predict.add_argument("--model", choices=["fixed", "moving"], default="moving")
     predict.add_argument("--speed-kmh", type=_positive_float, required=True)
     source = predict.add_mutually_exclusive_group()
     source.add_argument(
@@ -51,11 +51,29 @@ def _build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--f-min", type=_positive_float, default=0.5, help="Hz (default 0.5)")
     predict.add_argument("--f-max", type=_positive_float, default=2000.0, help="Hz (default 2000)")
     predict.add_argument("--n-freq", type=int, default=1200, help="log grid points (default 1200)")
+    predict.add_argument(
+        "--steps",
+        type=int,
+        help="moving model: time steps per period s (default: 20 per cycle of --f-max)",
+    )
     predict.add_argument("--json", metavar="FILE", help="write frequencies, PSDs and stds")
     predict.add_argument("--plot", metavar="FILE", help="write a PNG of the PSDs")
 
+    compare = commands.add_parser("compare", help="fixed vs moving model PSDs (figs. 4-6)")
+    compare.add_argument("--speed-kmh", type=_positive_float, default=100.0)
+    compare.add_argument(
+        "--track-class", type=int, choices=range(1, 7), metavar="{1..6}", default=6
+    )
+    compare.add_argument("--params", help="parameter file (TOML); default: the paper's")
+    compare.add_argument("--m", type=int, default=20, help="propagation constants (default 20)")
+    compare.add_argument("--plot", metavar="FILE", default="compare.png", help="PNG to write")
+
     validate = commands.add_parser("validate", help="compare with the paper's published numbers")
-    validate.add_argument("case", choices=["fixed"], help="fixed: section 6.2 / Table 4")
+    validate.add_argument(
+        "case",
+        choices=["fixed", "moving"],
+        help="fixed: section 6.2 / Table 4; moving: Table 4 and section 6.2",
+    )
     validate.add_argument("--params", help="parameter file (TOML); default: the paper's")
     return parser
 
@@ -64,16 +82,10 @@ def _parameters(path: str | None):
     return load_parameters(path) if path else default_parameters()
 
 
-def _predict(args) -> int:
-    from .fixed import predict_fixed
-
-    params = _parameters(args.params)
-    name = args.spectrum or f"fra{args.track_class or 6}"
-    spectrum = spectrum_by_name(name)
-    speed = args.speed_kmh / 3.6
+def _grid(args, params, spectrum, speed):
     if args.f_min >= args.f_max:
         raise ValueError(f"--f-min {args.f_min} must be below --f-max {args.f_max}")
-    grid = frequency_grid(
+    return frequency_grid(
         args.f_min,
         args.f_max,
         args.n_freq,
@@ -81,15 +93,37 @@ def _predict(args) -> int:
         sleeper_spacing_m=params.track.sleeper_spacing_m,
         discontinuities_hz=spectrum.switch_frequencies_hz(speed),
     )
-    result = predict_fixed(params, speed, spectrum, grid, m=args.m)
+
+
+def _predict(args) -> int:
+    from .fixed import predict_fixed
+    from .pem import predict_moving
+
+    params = _parameters(args.params)
+    name = args.spectrum or f"fra{args.track_class or 6}"
+    spectrum = spectrum_by_name(name)
+    speed = args.speed_kmh / 3.6
+    grid = _grid(args, params, spectrum, speed)
+    if args.model == "fixed":
+        result = predict_fixed(params, speed, spectrum, grid, m=args.m)
+    else:
+        result = predict_moving(params, speed, spectrum, grid, m=args.m, steps=args.steps)
+    settings = ", ".join(f"{k} = {v}" for k, v in result.settings.items() if k != "band_hz")
     print(
         f"model {result.model}, {args.speed_kmh:g} km/h, spectrum {name}, "
-        f"{grid.size} frequencies {args.f_min:g}-{args.f_max:g} Hz, m = {args.m}"
+        f"{args.f_min:g}-{args.f_max:g} Hz, {settings}"
     )
-    print(f"{'channel':<16}{'std':>14}  unit   peak PSD at (Hz)")
+    moving = result.model == "moving"
+    header = f"{'channel':<16}{'std (t=0)':>12}" + (
+        f"{'mean':>12}{'min':>12}{'max':>12}" if moving else ""
+    )
+    print(header + "  unit    peak at (Hz)")
     for channel_name, c in result.channels.items():
         f_peak, _ = result.peak(channel_name)
-        print(f"{channel_name:<16}{c.std:>14.6g}  {c.unit:<6} {f_peak:10.3f}")
+        row = f"{channel_name:<16}{c.std:>12.5g}"
+        if moving:
+            row += "".join(f"{c.period_std[k]:>12.5g}" for k in ("mean", "min", "max"))
+        print(f"{row}  {c.unit:<7} {f_peak:9.3f}")
     if args.json:
         result.write_json(args.json)
         print(f"wrote {args.json}")
@@ -99,11 +133,28 @@ def _predict(args) -> int:
     return 0
 
 
-def _validate(args) -> int:
-    from .paper import compare_fixed_model, format_rows
+def _compare(args) -> int:
+    from .comparison import compare_models
 
-    rows = compare_fixed_model(_parameters(args.params))
-    print("Fixed-vehicle model vs the paper (100 km/h, fra6, 0.5-2000 Hz, m = 20)")
+    params = _parameters(args.params)
+    comparison = compare_models(
+        params, args.speed_kmh / 3.6, spectrum_by_name(f"fra{args.track_class}"), m=args.m
+    )
+    print(comparison.table())
+    comparison.plot(path=args.plot)
+    print(f"wrote {args.plot}")
+    return 0
+
+
+def _validate(args) -> int:
+    from .paper import compare_fixed_model, compare_moving_model, format_rows
+
+    params = _parameters(args.params)
+    if args.case == "fixed":
+        rows = compare_fixed_model(params)
+    else:
+        rows = compare_moving_model(params)
+    print(f"{args.case}-vehicle model vs the paper (100 km/h, fra6, 0.5-2000 Hz, m = 20)")
     print(format_rows(rows))
     return 0 if all(r.within for r in rows) else 1
 
@@ -112,9 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ridepsd`` console script; returns the exit code."""
     args = _build_parser().parse_args(argv)
     try:
-        if args.command == "predict":
-            return _predict(args)
-        return _validate(args)
+        handler = {"predict": _predict, "compare": _compare, "validate": _validate}
+        return handler[args.command](args)
     except (ParameterError, ValueError) as error:
         print(f"ridepsd: error: {error}", file=sys.stderr)
         return 2

@@ -37,11 +37,13 @@ __all__ = [
     "SLEEPER_DOF",
     "CellMatrices",
     "FloquetTrack",
+    "RealRingBasis",
     "cell_matrices",
     "chain_matrices",
     "floquet_track",
     "hermite_shape_functions",
     "infinite_track_receptance",
+    "real_ring_basis",
     "symplectic_unit",
     "transfer_matrix",
 ]
@@ -351,3 +353,105 @@ def chain_matrices(track: TrackParameters, n_cells: int, periodic: bool):
         ).tocsr()
         result.append(assembled[keep][:, keep])
     return tuple(result)
+
+
+@dataclass(frozen=True)
+class RealRingBasis:
+    """Real Floquet basis of an m-cell ring, for time-domain work (DESIGN.md pitfall 3).
+
+    The complex Floquet modes of theta_j and theta_{m-j} are conjugate; their real and
+    imaginary parts (times sqrt 2) span the same space with real coefficients. Together
+    with the real modes of theta = 0 and theta = pi they form a real basis of the ring
+    in which the mass is the identity, the stiffness is diagonal (Omega² of eq. 22) and
+    the damping is block diagonal with 8x8 blocks. Block 0 holds the theta = 0 and
+    theta = pi modes, block b (1 <= b < m/2) the real and imaginary parts of theta_b.
+
+    Attributes
+    ----------
+    modes : ndarray, (4m, 4m)
+        Physical ring dofs (node k: w, theta, z_s, z_b at 4k..4k+3) per modal coordinate.
+    modal_stiffness : ndarray, (4m,)
+        Omega², 1/s².
+    damping_blocks : ndarray, (m/2, 8, 8)
+        Modal damping, 1/s.
+    shift : ndarray, (4m, 4m)
+        Orthogonal map of modal coordinates when the frame moves one cell forward
+        (new node k = old node k + 1); exact re-referencing (DESIGN.md pitfall 1).
+    length_m : float
+        Cell length, m.
+    """
+
+    modes: np.ndarray
+    modal_stiffness: np.ndarray
+    damping_blocks: np.ndarray
+    shift: np.ndarray
+    length_m: float
+
+    @property
+    def m(self) -> int:
+        """Number of cells of the ring."""
+        return self.modes.shape[0] // 4
+
+    def rail_row(self, position_cells: float) -> np.ndarray:
+        """Rail deflection at a frame position (in cells from node 0) per modal coordinate.
+
+        Uses the Hermite shape functions of the cell holding the position; continuous
+        across nodes. Returns (4m,).
+        """
+        cell = int(np.floor(position_cells + 1e-12))
+        zeta = min(max(position_cells - cell, 0.0), 1.0)
+        left, right = cell % self.m, (cell + 1) % self.m
+        rows = [4 * left, 4 * left + 1, 4 * right, 4 * right + 1]
+        return hermite_shape_functions(zeta, self.length_m) @ self.modes[rows]
+
+    def node_row(self, node: int, local_dof: int) -> np.ndarray:
+        """Physical dof ``local_dof`` (0 w, 1 theta, 2 sleeper, 3 ballast) of a node, (4m,)."""
+        return self.modes[4 * (node % self.m) + local_dof]
+
+
+def real_ring_basis(track: TrackParameters, m: int) -> RealRingBasis:
+    """Real Floquet basis of an ``m``-cell ring (m even, >= 4); see :class:`RealRingBasis`."""
+    if not isinstance(m, int | np.integer) or m < 4 or m % 2:
+        raise ValueError(f"m = {m!r}: the moving model needs an even m >= 4")
+    cell = cell_matrices(track)
+    nodes = np.arange(m)
+    left = [0, 1, SLEEPER_DOF, BALLAST_DOF]  # cell dofs that belong to its left node
+    columns = []
+
+    def modes_of(j: int, real: bool) -> list[np.ndarray]:
+        mu = np.exp(2j * np.pi * j / m)
+        t_j = np.zeros((CELL_DOF, 4), dtype=complex)
+        t_j[0, 0] = t_j[1, 1] = 1.0
+        t_j[2, 0] = t_j[3, 1] = mu  # eq. 19
+        t_j[SLEEPER_DOF, 2] = t_j[BALLAST_DOF, 3] = 1.0
+        if real:
+            t_j = t_j.real
+        m_j = t_j.conj().T @ cell.mass @ t_j
+        k_j = t_j.conj().T @ cell.stiffness @ t_j
+        _, psi = scipy.linalg.eigh(k_j, m_j)  # eq. 22
+        shapes = (t_j @ psi)[left]  # (4 node dofs, 4 modes)
+        wave = mu**nodes / np.sqrt(m)  # eq. 21 with a unitary 1/sqrt(m)
+        full = (wave[:, None, None] * shapes[None]).reshape(4 * m, 4)
+        if real:
+            return [full.real[:, r] for r in range(4)]
+        return [np.sqrt(2) * full.real[:, r] for r in range(4)] + [
+            np.sqrt(2) * full.imag[:, r] for r in range(4)
+        ]
+
+    columns += modes_of(0, real=True) + modes_of(m // 2, real=True)
+    for j in range(1, m // 2):
+        columns += modes_of(j, real=False)
+    modes = np.column_stack(columns)
+    mass, damping, stiffness = (a.toarray() for a in chain_matrices(track, m, periodic=True))
+    modal_stiffness = np.diag(modes.T @ stiffness @ modes).copy()
+    modal_damping = modes.T @ damping @ modes
+    blocks = np.stack([modal_damping[8 * b : 8 * b + 8, 8 * b : 8 * b + 8] for b in range(m // 2)])
+    forward = np.roll(np.eye(4 * m), 4, axis=1)  # (S y)_k = y_{k+1}
+    shift = modes.T @ mass @ forward @ modes
+    return RealRingBasis(
+        modes=modes,
+        modal_stiffness=modal_stiffness,
+        damping_blocks=blocks,
+        shift=shift,
+        length_m=cell.length_m,
+    )
