@@ -69,3 +69,46 @@ def test_validate_fixed_prints_the_comparison_table(capsys):
     assert main(["validate", "fixed"]) == 0
     text = capsys.readouterr().out
     assert "| B wheel1_force PSD peak" in text and "**out**" not in text
+
+
+def test_predict_moving_reports_period_statistics_in_json(tmp_path, capsys):
+    out_json = tmp_path / "moving.json"
+    code = main(
+        [
+            "predict",
+            "--model",
+            "moving",
+            "--speed-kmh",
+            "160",
+            "--track-class",
+            "5",
+            "--f-max",
+            "100",
+            "--n-freq",
+            "200",
+            "--m",
+            "10",
+            "--json",
+            str(out_json),
+        ]
+    )
+    assert code == 0
+    data = json.loads(out_json.read_text())
+    stats = data["channels"]["sleeper1_acc"]["period_std"]
+    assert stats["min"] <= stats["mean"] <= stats["max"]
+    assert data["model"] == "moving" and data["settings"]["steps"] >= 32
+    assert "mean" in capsys.readouterr().out
+
+
+def test_compare_writes_the_figure(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    out_png = tmp_path / "compare.png"
+    assert main(["compare", "--speed-kmh", "100", "--m", "10", "--plot", str(out_png)]) == 0
+    assert out_png.read_bytes()[:4] == b"\x89PNG"
+    assert "| wheel2_force |" in capsys.readouterr().out
+
+
+def test_validate_moving_prints_table_4_and_the_peaks(capsys):
+    assert main(["validate", "moving"]) == 0
+    text = capsys.readouterr().out
+    assert "ballast1_acc std" in text and "reported only" in text and "**out**" not in text

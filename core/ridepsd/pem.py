@@ -4,7 +4,7 @@ For each frequency w the pseudo-excitation of unit amplitude (eq. 14) gives load
 samples g_k = E(w) exp(i w t_k), E_i = exp(-i w t_i). With the period matrices:
 
     r_T = P sum_k G_k g_k                              (eq. 46)
-    (exp(i w T) I - T) w0 = U^H r_T,  v(0) = U w0       (eqs. 53-58)
+    (exp(i w T) I - T) w0 = U^H D^-1 r_T,  v(0) = D U w0   (eqs. 53-58; D balancing)
     y(t_q) = O_q Phi[t_q, 0] v(0) + sum_k H_qk g_k      (outputs over the period)
 
 |y(t_q)|² is the *unit-spectrum response*: the output PSD per unit input PSD at the
@@ -85,9 +85,9 @@ def pseudo_responses(matrices: PeriodMatrices, frequencies_hz: np.ndarray) -> np
         return np.einsum("aif,if->af", summed.reshape(-1, 4, f.size), lag)
 
     end_load = contract(matrices.load_state)  # r_T, (2n, nf), eq. 46
-    rhs = matrices.schur_u.conj().T @ end_load  # U^H r_T, eq. 57
+    rhs = matrices.schur_u.conj().T @ (end_load / matrices.balance[:, None])  # eq. 57
     w0 = _upper_triangular_solve(matrices.schur_t, np.exp(1j * w * matrices.period_s), rhs)
-    v0 = matrices.schur_u @ w0  # eq. 58
+    v0 = matrices.balance[:, None] * (matrices.schur_u @ w0)  # eq. 58
     k_samples, n_channels = matrices.output_state.shape[:2]
     free = (matrices.output_state.reshape(-1, n2) @ v0).reshape(k_samples, n_channels, -1)
     forced = contract(matrices.output_load).reshape(k_samples, n_channels, -1)

@@ -115,8 +115,10 @@ class PeriodMatrices:
         Steps k of the K sample instants t_k = k T / s of the period (0 first).
     wheel_lags_s : ndarray, (4,)
         t_i of eq. 13, s.
+    balance : ndarray, (2n,)
+        Diagonal D of the balancing similarity: Phi = D (U T U^H) D^-1.
     schur_t, schur_u : ndarray, (2n, 2n) complex
-        Phi = U T U^H (eq. 54).
+        Schur form of the balanced D^-1 Phi D = U T U^H (eq. 54).
     load_state : ndarray, (2n, 4, s + 1)
         P G_k: the end-of-period state (after the frame shift) per load sample g_k.
     output_state : ndarray, (K, n_channels, 2n)
@@ -133,6 +135,7 @@ class PeriodMatrices:
     channels: tuple[str, ...]
     sample_steps: np.ndarray
     wheel_lags_s: np.ndarray
+    balance: np.ndarray
     schur_t: np.ndarray
     schur_u: np.ndarray
     load_state: np.ndarray
@@ -163,6 +166,7 @@ class PeriodMatrices:
             channels=np.array(self.channels),
             sample_steps=self.sample_steps,
             wheel_lags_s=self.wheel_lags_s,
+            balance=self.balance,
             schur_t=self.schur_t,
             schur_u=self.schur_u,
             load_state=self.load_state,
@@ -181,6 +185,7 @@ class PeriodMatrices:
                 channels=tuple(str(c) for c in data["channels"]),
                 sample_steps=data["sample_steps"],
                 wheel_lags_s=data["wheel_lags_s"],
+                balance=data["balance"],
                 schur_t=data["schur_t"],
                 schur_u=data["schur_u"],
                 load_state=data["load_state"],
@@ -244,7 +249,10 @@ def period_matrices(
     timings["load_s"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    t, u_schur = scipy.linalg.schur(phi, output="real")
+    # Balance first (a diagonal similarity): displacements and velocities differ by
+    # orders of magnitude, and an unbalanced Schur form loses ~5 digits on the rail
+    balanced, (balance, _) = scipy.linalg.matrix_balance(phi, permute=False, separate=True)
+    t, u_schur = scipy.linalg.schur(balanced, output="real")
     t, u_schur = scipy.linalg.rsf2csf(t, u_schur)
     timings["schur_s"] = time.perf_counter() - start
     return PeriodMatrices(
@@ -254,6 +262,7 @@ def period_matrices(
         channels=tuple(channels),
         sample_steps=sample_steps,
         wheel_lags_s=system.wheel_lags_s,
+        balance=balance,
         schur_t=t,
         schur_u=u_schur,
         load_state=load_state,
