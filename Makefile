@@ -18,9 +18,11 @@ $(STAMP): pyproject.toml constraints.txt
 
 demo: $(STAMP)
 	@mkdir -p $(OUT)
-	$(BIN)/ridepsd predict --model fixed --speed-kmh 100 --track-class 6 \
-		--json $(OUT)/fixed_100kmh_fra6.json --plot $(OUT)/fixed_100kmh_fra6.png
+	$(BIN)/ridepsd predict --model moving --speed-kmh 100 --track-class 6 \
+		--json $(OUT)/moving_100kmh_fra6.json --plot $(OUT)/moving_100kmh_fra6.png
+	$(BIN)/ridepsd compare --speed-kmh 100 --track-class 6 --plot $(OUT)/compare_100kmh.png
 	$(BIN)/ridepsd validate fixed
+	$(BIN)/ridepsd validate moving
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
