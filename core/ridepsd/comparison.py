@@ -7,11 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .channels import channel
 from .fixed import predict_fixed
 from .grids import frequency_grid
 from .params import ModelParameters
 from .pem import predict_moving
-from .result import SpectralResult
+from .result import SpectralResult, pyplot
 from .spectra import TrackSpectrum
 
 __all__ = ["ModelComparison", "compare_models"]
@@ -50,12 +51,7 @@ class ModelComparison:
 
     def plot(self, path: str | Path | None = None):
         """Four panels like the paper's figs. 4-6 (fixed: line, moving: markers)."""
-        import matplotlib
-
-        if path is not None:
-            matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
+        plt = pyplot(headless=path is not None)
         fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
         f = self.fixed.frequencies_hz
         for ax, (name, title, band) in zip(axes.ravel(), _PANELS, strict=True):
@@ -68,7 +64,7 @@ class ModelComparison:
                 ax.plot(f[inside], self.moving.psd(name)[inside], ":", label="moving vehicle")
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("frequency (Hz)")
-            ax.set_ylabel(self._psd_unit(name))
+            ax.set_ylabel(f"PSD ({channel(name).psd_unit})")
             ax.grid(True, which="both", lw=0.3)
             ax.legend(fontsize=8)
         fig.suptitle(
@@ -80,10 +76,6 @@ class ModelComparison:
         if path is not None:
             fig.savefig(path, dpi=120)
         return fig
-
-    @staticmethod
-    def _psd_unit(name: str) -> str:
-        return "PSD (N^2/Hz)" if name.endswith("_force") else "PSD (m^2/s^4/Hz)"
 
 
 def compare_models(

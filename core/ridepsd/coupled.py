@@ -37,7 +37,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .channels import CHANNELS
 from .geometry import wheel_positions
 from .params import ModelParameters
 from .track import RealRingBasis, real_ring_basis
@@ -310,8 +309,3 @@ def coupled_system(
         wheel_lags_s=wheels.time_lags_s(speed_mps),
         ring_layout=ring_layout,
     )
-
-
-def default_channels() -> tuple[str, ...]:
-    """All channels, in the order of :data:`ridepsd.channels.CHANNELS`."""
-    return tuple(CHANNELS)

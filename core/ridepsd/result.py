@@ -10,7 +10,20 @@ import numpy as np
 
 from .channels import channel
 
-__all__ = ["ChannelSpectrum", "SpectralResult"]
+__all__ = ["ChannelSpectrum", "SpectralResult", "pyplot"]
+
+
+def pyplot(headless: bool):
+    """matplotlib.pyplot (the ``plot`` extra); the Agg backend when writing files."""
+    try:
+        import matplotlib
+
+        if headless:
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as error:  # pragma: no cover - depends on the install
+        raise ImportError("plotting needs matplotlib: pip install 'ridepsd[plot]'") from error
+    return plt
 
 
 @dataclass(frozen=True)
@@ -120,14 +133,7 @@ class SpectralResult:
 
         Needs matplotlib (the ``plot`` extra). Returns the matplotlib Figure.
         """
-        try:
-            import matplotlib
-
-            if path is not None:
-                matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-        except ImportError as error:  # pragma: no cover - depends on the install
-            raise ImportError("plotting needs matplotlib: pip install 'ridepsd[plot]'") from error
+        plt = pyplot(headless=path is not None)
         names = list(channels) if channels else list(self.channels)
         cols = 2 if len(names) > 1 else 1
         rows = -(-len(names) // cols)
