@@ -6,7 +6,9 @@ Units at this edge: speed in km/h (``--speed-kmh``), everything printed in SI.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 from . import __version__
 from .grids import frequency_grid
@@ -71,10 +73,31 @@ def _build_parser() -> argparse.ArgumentParser:
     validate = commands.add_parser("validate", help="compare with the paper's published numbers")
     validate.add_argument(
         "case",
-        choices=["fixed", "moving"],
-        help="fixed: section 6.2 / Table 4; moving: Table 4 and section 6.2",
+        choices=["fixed", "moving", "montecarlo"],
+        help="fixed: section 6.2 / Table 4; moving: Table 4 and section 6.2; "
+        "montecarlo: PEM against a time-domain Monte-Carlo (Table 4)",
     )
     validate.add_argument("--params", help="parameter file (TOML); default: the paper's")
+    validate.add_argument("--samples", type=int, default=200, help="montecarlo: samples")
+    validate.add_argument("--seed", type=int, default=1, help="montecarlo: random seed")
+    validate.add_argument(
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="montecarlo: parallel processes (default: all cores)",
+    )
+    validate.add_argument(
+        "--speed-kmh", type=_positive_float, default=100.0, help="montecarlo: speed (default 100)"
+    )
+    validate.add_argument(
+        "--f-max",
+        type=_positive_float,
+        default=2000.0,
+        help="montecarlo: top of the band, Hz (default 2000)",
+    )
+    validate.add_argument(
+        "--out-dir", default="out/montecarlo", help="montecarlo: where table4.md and table4.json go"
+    )
     return parser
 
 
@@ -150,6 +173,8 @@ def _validate(args) -> int:
     from .paper import compare_fixed_model, compare_moving_model, format_rows
 
     params = _parameters(args.params)
+    if args.case == "montecarlo":
+        return _validate_montecarlo(args, params)
     if args.case == "fixed":
         rows = compare_fixed_model(params)
     else:
@@ -157,6 +182,24 @@ def _validate(args) -> int:
     print(f"{args.case}-vehicle model vs the paper (100 km/h, fra6, 0.5-2000 Hz, m = 20)")
     print(format_rows(rows))
     return 0 if all(r.within for r in rows) else 1
+
+
+def _validate_montecarlo(args, params) -> int:
+    from .montecarlo_report import table_4
+
+    table_4(
+        params,
+        args.speed_kmh / 3.6,
+        spectrum_by_name("fra6"),
+        (0.5, args.f_max),
+        args.samples,
+        args.seed,
+        args.jobs,
+        args.out_dir,
+    )
+    print((Path(args.out_dir) / "table4.md").read_text())
+    print(f"wrote {args.out_dir}/table4.md and table4.json")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
