@@ -66,7 +66,7 @@ def _upper_triangular_solve(t: np.ndarray, z: np.ndarray, rhs: np.ndarray) -> np
 def pseudo_responses(matrices: PeriodMatrices, frequencies_hz: np.ndarray) -> np.ndarray:
     """Pseudo-responses of every channel at the K sample instants of the period.
 
-    Returns complex (K, n_channels, n_freq): response per unit irregularity amplitude.
+    Returns complex (K + 1, n_channels, n_freq): response per unit irregularity amplitude.
     """
     f = np.asarray(frequencies_hz, dtype=float)
     if f.ndim != 1 or np.any(~(f > 0.0)):
@@ -103,9 +103,10 @@ class UnitSpectrumResponse:
     speed_mps : float
     frequencies_hz : ndarray, (n_freq,)
     channels : tuple of str
-    sample_times_s : ndarray, (K,)
-        Instants of the period (t = 0: wheel 1 above a sleeper).
-    gain : ndarray, (K, n_channels, n_freq)
+    sample_times_s : ndarray, (K + 1,)
+        Instants 0..T of the period, uniformly spaced (t = 0: wheel 1 above a sleeper;
+        t = T: the left limit, before the next sleeper is reached).
+    gain : ndarray, (K + 1, n_channels, n_freq)
         Output PSD per unit input PSD (both one-sided, per Hz), unit²/m².
     """
 
@@ -119,7 +120,12 @@ class UnitSpectrumResponse:
         """PSDs (t = 0) and standard deviations (t = 0, period mean/min/max) for a spectrum."""
         input_psd = spectrum.temporal_psd_per_hz(self.frequencies_hz, self.speed_mps)
         psd_over_period = self.gain * input_psd  # eq. 59
-        variance = integrate_psd(psd_over_period, self.frequencies_hz)  # (K, n_channels)
+        variance = integrate_psd(psd_over_period, self.frequencies_hz)  # (K + 1, n_channels)
+        # trapezoid over t in [0, T]: exact for periodic channels, and correct to O(1/K²)
+        # for those that jump at t = T (sleeper and ballast of the current bay)
+        weights = np.ones(variance.shape[0])
+        weights[[0, -1]] = 0.5
+        weights /= weights.sum()
         spectra = {}
         for c, name in enumerate(self.channels):
             spectra[name] = ChannelSpectrum(
@@ -128,7 +134,7 @@ class UnitSpectrumResponse:
                 psd_per_hz=psd_over_period[0, c],
                 std=float(np.sqrt(variance[0, c])),
                 period_std={
-                    "mean": float(np.sqrt(variance[:, c].mean())),
+                    "mean": float(np.sqrt(weights @ variance[:, c])),
                     "min": float(np.sqrt(variance[:, c].min())),
                     "max": float(np.sqrt(variance[:, c].max())),
                 },

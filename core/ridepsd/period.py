@@ -111,8 +111,9 @@ class PeriodMatrices:
         s, time steps per period.
     channels : tuple of str
         Output channels, in the order of the output arrays.
-    sample_steps : ndarray of int, (K,)
-        Steps k of the K sample instants t_k = k T / s of the period (0 first).
+    sample_steps : ndarray of int, (K + 1,)
+        Steps k of the sample instants t_k = k T / s, from 0 to s inclusive (the last
+        one is t = T approached from inside the period, before the frame shift).
     wheel_lags_s : ndarray, (4,)
         t_i of eq. 13, s.
     balance : ndarray, (2n,)
@@ -121,9 +122,9 @@ class PeriodMatrices:
         Schur form of the balanced D^-1 Phi D = U T U^H (eq. 54).
     load_state : ndarray, (2n, 4, s + 1)
         P G_k: the end-of-period state (after the frame shift) per load sample g_k.
-    output_state : ndarray, (K, n_channels, 2n)
+    output_state : ndarray, (K + 1, n_channels, 2n)
         Outputs at t_q per state at t = 0 (O_q Phi[t_q, 0]).
-    output_load : ndarray, (K, n_channels, 4, s + 1)
+    output_load : ndarray, (K + 1, n_channels, 4, s + 1)
         Outputs at t_q per load sample g_k (including the direct feed-through at k = q).
     timings_s : dict
         Wall-clock seconds of each stage (for benchmarks).
@@ -199,8 +200,8 @@ def period_matrices(
 ) -> PeriodMatrices:
     """Compute the period matrices of ``system`` for the output ``channels``.
 
-    ``n_samples`` instants t_q = q T / K sample the period for the period statistics;
-    s must be a multiple of K.
+    The instants t_q = q T / K, q = 0..K, sample the period for the period statistics
+    (K = ``n_samples``); s must be a multiple of K.
     """
     steps = system.steps
     if n_samples < 1 or steps % n_samples:
@@ -209,7 +210,10 @@ def period_matrices(
     start = time.perf_counter()
     stepper = _Stepper(system)
     n, n2 = system.n_dof, system.n_state
-    sample_steps = np.arange(n_samples) * (steps // n_samples)
+    # K + 1 instants: t = 0 .. T inclusive. The last is the left limit at t = T, before the
+    # frame shift: outputs tied to the current bay (sleeper, ballast) jump at t = T.
+    stride = steps // n_samples
+    sample_steps = np.arange(n_samples + 1) * stride
     operators = [system.output_operator(int(k), channels) for k in sample_steps]
     timings["build_s"] = time.perf_counter() - start
 
@@ -225,26 +229,33 @@ def period_matrices(
     start = time.perf_counter()
     shift_t = system.shift_state(np.eye(n2)).T  # columns: gradients of (P x_s)_c
     n_out = len(channels)
-    lam = np.zeros((n, n2 + n_samples * n_out))
+    n_points = sample_steps.size
+    lam = np.zeros((n, n2 + n_points * n_out))
     mu = np.zeros_like(lam)
     lam[:, :n2], mu[:, :n2] = shift_t[:n], shift_t[n:]
     grads = np.zeros((steps + 1, 4, lam.shape[1]))
-    for k in range(steps - 1, -1, -1):
-        lam, mu, dg_now, dg_next = stepper.adjoint(lam, mu, k)
-        grads[k] += dg_now
-        grads[k + 1] += dg_next
-        if k in sample_steps:
-            q = k // (steps // n_samples)
+
+    def inject(k: int) -> None:
+        """Add the output functionals of sample instant k (if it is one) at step k."""
+        if k % stride == 0:
+            q = k // stride
             cols = slice(n2 + q * n_out, n2 + (q + 1) * n_out)
             o, d = operators[q]
             lam[:, cols] += o[:, :n].T
             mu[:, cols] += o[:, n:].T
             grads[k, :, cols] += d.T
+
+    inject(steps)  # t = T in the period's frame, before the shift
+    for k in range(steps - 1, -1, -1):
+        lam, mu, dg_now, dg_next = stepper.adjoint(lam, mu, k)
+        grads[k] += dg_now
+        grads[k + 1] += dg_next
+        inject(k)
     # what is left in the output columns is the gradient with respect to x_0: O_q Phi[t_q, 0]
-    output_state = np.concatenate([lam[:, n2:], mu[:, n2:]]).T.reshape(n_samples, n_out, n2)
+    output_state = np.concatenate([lam[:, n2:], mu[:, n2:]]).T.reshape(n_points, n_out, n2)
     load_state = np.ascontiguousarray(grads[:, :, :n2].transpose(2, 1, 0))
     output_load = np.ascontiguousarray(
-        grads[:, :, n2:].reshape(steps + 1, 4, n_samples, n_out).transpose(2, 3, 1, 0)
+        grads[:, :, n2:].reshape(steps + 1, 4, n_points, n_out).transpose(2, 3, 1, 0)
     )
     timings["load_s"] = time.perf_counter() - start
 

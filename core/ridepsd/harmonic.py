@@ -1,0 +1,331 @@
+"""A second exact solver: harmonic balance over the sleeper-passing harmonics.
+
+The coupled system is linear and T-periodic (T = l / v), and the pseudo-excitation is
+harmonic, so every pseudo-response is u(t) exp(i w t) with u T-periodic (eqs. 49-52).
+No time stepping is needed: only a truncation in harmonics.
+
+**Unknowns.** The four contact forces (compression positive)
+
+    f_i(t) = exp(i w t) sum_{n=-K..K} F_{i,n} exp(i n Omega t),   Omega = 2 pi / T.
+
+**Vehicle.** Time invariant: wheel displacements z_w = H_w(w + n Omega) F_n harmonic by
+harmonic (H_w the 4x4 wheel receptance of eq. 26).
+
+**Track.** The Floquet ring of m cells of each bogie (the paper's track, eqs. 15-25),
+loaded by the bogie's two wheels (one ring per bogie is the superposition of eqs. 31-32,
+see :mod:`ridepsd.coupled`). A unit upward force at position p (in cells, in the
+track-fixed frame) gives the reduced cell of propagation constant theta_j the interface
+load g_j(p) = exp(-i theta_j floor p) [N1 + e^{-i theta_j} N3, N2 + e^{-i theta_j} N4](zeta),
+and the rail deflection at p' is (1/m) sum_j conj(g_j(p'))^T R_j Y_j, where R_j(w) is the
+2x2 interface receptance of the reduced cell (sleeper and ballast condensed; eq. 22-23).
+g_j(p) exp(i theta_j p) is 1-periodic, so, unfolding (j, J) into the wavenumbers
+kappa_q = 2 pi q / m (q = j + m J),
+
+    g_j(p) = sum_J Q(kappa) exp(-i kappa p),
+    Q(kappa) = int_0^1 exp(i kappa z) [N1 + e^{-i kappa} N3, N2 + e^{-i kappa} N4](z) dz
+
+(computed with Gauss-Legendre). A load at p_k + t/T with harmonic n excites the
+component kappa_q at the Doppler-shifted frequency w + n Omega - kappa_q / T; observed at
+the moving point p_i + t/T it returns at harmonic n' = n + (q' - q) / m. With
+r = n m - q the shifted frequency is w_r = w + r Omega / m and the propagation constant
+index is j = (-r) mod m, so the moving-point receptance kernel is
+
+    A_ik(n', n) = (1/m) sum_r O_i(n' m - r)^T R_{j(r)}(w_r) L_k(n m - r),
+    L_k(q) = Q(kappa_q) exp(-i kappa_q p_k),   O_i(q) = conj(Q(kappa_q)) exp(i kappa_q p_i).
+
+O and L are frequency independent (precomputed once per speed); per frequency only the
+R_j(w_r) (one 4x4 solve per shifted frequency) and contractions remain. The sums over q
+are truncated at |q| <= q_max (Q decays as kappa^-3 and R as the Doppler shift squared).
+
+**Contact** (eq. 30), harmonic by harmonic, with the unit irregularity r_i = exp(i w (t - t_i)):
+
+    [I / k_h + H_w(w + n Omega) delta_{n n'} + A(n', n)] F = E,
+    E_{i,n} = exp(-i w t_i) delta_{n 0}.
+
+**Outputs** at the sample instants t_q of the period: vehicle accelerations and contact
+forces from their harmonics; the rail acceleration under wheel 1 (at the moving contact,
+the material acceleration: R replaced by -w_r² R); the sleeper and ballast of wheel 1's
+bay (node 0 for 0 <= t < T, the PEM convention) from the same sums with the sleeper and
+ballast rows of the reduced cell's receptance, at frequencies w_r.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .channels import CHANNELS
+from .geometry import wheel_positions
+from .params import ModelParameters
+from .track import BALLAST_DOF, CELL_DOF, SLEEPER_DOF, cell_matrices, hermite_shape_functions
+from .vehicle import BODY_BOUNCE, BODY_PITCH, BOGIE_BOUNCE, WHEEL_DOFS, vehicle_matrices
+
+__all__ = ["HarmonicModel", "harmonic_model", "harmonic_pseudo_responses", "shape_transform"]
+
+DEFAULT_HARMONICS = 4
+_GAUSS_POINTS = 64
+_VEHICLE_ACC = {
+    "body_acc": BODY_BOUNCE,
+    "body_pitch_acc": BODY_PITCH,
+    "bogie1_acc": BOGIE_BOUNCE[0],
+    "bogie2_acc": BOGIE_BOUNCE[1],
+    "wheel1_acc": WHEEL_DOFS[0],
+}
+_BOGIES = ((0, 1), (2, 3))
+
+
+def shape_transform(kappa: np.ndarray, length_m: float) -> np.ndarray:
+    """Q(kappa) of the module docstring for wavenumbers per cell ``kappa``: (n, 2) complex."""
+    nodes, weights = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
+    z = 0.5 * (nodes + 1.0)
+    w = 0.5 * weights
+    shapes = hermite_shape_functions(z, length_m)  # (n_points, 4)
+    kappa = np.asarray(kappa, dtype=float)[:, None]
+    wave = np.exp(1j * kappa * z[None, :]) * w[None, :]  # (n, n_points)
+    back = np.exp(-1j * kappa)  # e^{-i kappa} on the right-node shape functions
+    rail_w = wave @ shapes[:, 0] + back[:, 0] * (wave @ shapes[:, 2])
+    rail_theta = wave @ shapes[:, 1] + back[:, 0] * (wave @ shapes[:, 3])
+    return np.stack([rail_w, rail_theta], axis=1)
+
+
+@dataclass(frozen=True)
+class HarmonicModel:
+    """Frequency-independent data of the harmonic solver at one speed.
+
+    Attributes
+    ----------
+    speed_mps, period_s : float
+    harmonics : int
+        K: harmonics -K..K of the sleeper-passing frequency.
+    m : int
+        Cells of each bogie's ring.
+    r : ndarray of int, (n_r,)
+        Doppler indices r (shifted frequency w + r Omega / m).
+    theta_index : ndarray of int, (n_r,)
+        j(r) = (-r) mod m.
+    observe, load : ndarray, (4, 2K+1, n_r, 2) complex
+        O_i(n' m - r) and L_k(n m - r) (zero where |q| > q_max).
+    reduced_mass, reduced_damping, reduced_stiffness : ndarray, (m, 4, 4) complex
+        T_j^H (M, C, K) T_j of the reduced cells (eq. 24, before the modal basis).
+    vehicle : VehicleMatrices
+    contact_stiffness_n_per_m : float
+    wheel_lags_s : ndarray, (4,)
+    """
+
+    speed_mps: float
+    period_s: float
+    harmonics: int
+    m: int
+    r: np.ndarray
+    theta_index: np.ndarray
+    observe: np.ndarray
+    load: np.ndarray
+    reduced_mass: np.ndarray
+    reduced_damping: np.ndarray
+    reduced_stiffness: np.ndarray
+    vehicle: object
+    contact_stiffness_n_per_m: float
+    wheel_lags_s: np.ndarray
+
+
+def harmonic_model(
+    params: ModelParameters,
+    speed_mps: float,
+    m: int = 20,
+    harmonics: int = DEFAULT_HARMONICS,
+    q_max: int | None = None,
+) -> HarmonicModel:
+    """Precompute the harmonic solver at one speed (``q_max`` defaults to 4 m)."""
+    if not speed_mps > 0.0 or not np.isfinite(speed_mps):
+        raise ValueError(f"speed_mps = {speed_mps!r}: must be a finite speed > 0 m/s")
+    if not isinstance(m, int | np.integer) or m < 2:
+        raise ValueError(f"m = {m!r}: need an integer >= 2")
+    if not isinstance(harmonics, int | np.integer) or harmonics < 0:
+        raise ValueError(f"harmonics = {harmonics!r}: need an integer >= 0")
+    q_max = 4 * m if q_max is None else int(q_max)
+    spacing = params.track.sleeper_spacing_m
+    wheels = wheel_positions(params)
+    positions = wheels.x_m / spacing  # p_i in cells, track-fixed frame, node 0 = wheel 1
+    n_values = np.arange(-harmonics, harmonics + 1)
+    r = np.arange(-(harmonics * m + q_max), harmonics * m + q_max + 1)
+    q = n_values[:, None] * m - r[None, :]  # (2K+1, n_r)
+    inside = np.abs(q) <= q_max
+    kappa = 2.0 * np.pi * q / m
+    shape = shape_transform(kappa.ravel(), spacing).reshape(*q.shape, 2)
+    shape = np.where(inside[..., None], shape, 0.0)
+    phase = np.exp(1j * kappa[None] * positions[:, None, None])  # (4, 2K+1, n_r)
+    load = shape[None] * np.conj(phase)[..., None]
+    observe = np.conj(shape)[None] * phase[..., None]
+
+    cell = cell_matrices(params.track)
+    reduced = []
+    for matrix in (cell.mass, cell.damping, cell.stiffness):
+        blocks = np.empty((m, 4, 4), dtype=complex)
+        for j in range(m):
+            t_j = np.zeros((CELL_DOF, 4), dtype=complex)
+            t_j[0, 0] = t_j[1, 1] = 1.0
+            t_j[2, 0] = t_j[3, 1] = np.exp(2j * np.pi * j / m)  # eq. 19
+            t_j[SLEEPER_DOF, 2] = t_j[BALLAST_DOF, 3] = 1.0
+            blocks[j] = t_j.conj().T @ matrix @ t_j
+        reduced.append(blocks)
+    return HarmonicModel(
+        speed_mps=float(speed_mps),
+        period_s=spacing / speed_mps,
+        harmonics=int(harmonics),
+        m=int(m),
+        r=r,
+        theta_index=np.mod(-r, m),
+        observe=observe,
+        load=load,
+        reduced_mass=reduced[0],
+        reduced_damping=reduced[1],
+        reduced_stiffness=reduced[2],
+        vehicle=vehicle_matrices(params.vehicle),
+        contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
+        wheel_lags_s=wheels.time_lags_s(speed_mps),
+    )
+
+
+def _inverse_2x2(a: np.ndarray) -> np.ndarray:
+    """Inverse of a stack of 2x2 matrices (..., 2, 2) by the explicit formula."""
+    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    out = np.empty_like(a)
+    out[..., 0, 0] = a[..., 1, 1] / det
+    out[..., 1, 1] = a[..., 0, 0] / det
+    out[..., 0, 1] = -a[..., 0, 1] / det
+    out[..., 1, 0] = -a[..., 1, 0] / det
+    return out
+
+
+def _multiply_2x2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Product of stacks of 2x2 matrices, written out (much faster than matmul here)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=complex)
+    for i in range(2):
+        for k in range(2):
+            out[..., i, k] = a[..., i, 0] * b[..., 0, k] + a[..., i, 1] * b[..., 1, k]
+    return out
+
+
+def _cell_receptance(model: HarmonicModel, w_shifted: np.ndarray) -> np.ndarray:
+    """Receptance of the reduced cells j(r) at the shifted frequencies: (nf, n_r, 4, 2).
+
+    Columns: unit loads on the rail interface (w_a, theta_a); rows: w_a, theta_a,
+    sleeper, ballast. The sleeper and ballast are condensed (a 2x2 Schur complement).
+    """
+    j = model.theta_index
+    w = w_shifted[..., None, None]
+    dynamic = (
+        model.reduced_stiffness[j][None]
+        - w**2 * model.reduced_mass[j][None]
+        + 1j * w * model.reduced_damping[j][None]
+    )
+    rail, coupling = dynamic[..., :2, :2], dynamic[..., :2, 2:]
+    back, internal = dynamic[..., 2:, :2], dynamic[..., 2:, 2:]
+    internal_inverse = _inverse_2x2(internal)
+    condensed = rail - _multiply_2x2(coupling, _multiply_2x2(internal_inverse, back))
+    rail_receptance = _inverse_2x2(condensed)
+    inner = -_multiply_2x2(internal_inverse, _multiply_2x2(back, rail_receptance))
+    return np.concatenate([rail_receptance, inner], axis=-2)
+
+
+def harmonic_pseudo_responses(
+    model: HarmonicModel,
+    frequencies_hz: np.ndarray,
+    channels: tuple[str, ...] = tuple(CHANNELS),
+    n_samples: int = 16,
+    chunk: int = 64,
+) -> np.ndarray:
+    """Pseudo-responses at t_q = q T / n_samples, q = 0..n_samples: (K + 1, n_channels, nf).
+
+    Same layout as :func:`ridepsd.pem.pseudo_responses`.
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    if f.ndim != 1 or np.any(~(f > 0.0)):
+        raise ValueError("frequencies_hz must be a 1-D array of positive frequencies")
+    out = np.empty((n_samples + 1, len(channels), f.size), dtype=complex)
+    for start in range(0, f.size, chunk):
+        part = slice(start, start + chunk)
+        out[:, :, part] = _responses(model, 2.0 * np.pi * f[part], channels, n_samples)
+    return out
+
+
+def _responses(model, w, channels, n_samples):
+    big_omega = 2.0 * np.pi / model.period_s
+    k_h = model.contact_stiffness_n_per_m
+    n_h = 2 * model.harmonics + 1
+    harmonics = np.arange(-model.harmonics, model.harmonics + 1)
+    nf = w.size
+    w_harmonic = w[:, None] + harmonics[None, :] * big_omega  # (nf, 2K+1)
+    w_shifted = w[:, None] + model.r[None, :] * big_omega / model.m  # (nf, n_r)
+    cell = _cell_receptance(model, w_shifted)  # (nf, n_r, 4, 2)
+    rail = cell[:, :, :2, :]  # (nf, n_r, 2, 2)
+
+    # kernel A_ik(n', n) per bogie ring; wheels of different bogies do not interact
+    n_r = model.r.size
+    kernel = np.zeros((nf, 4, n_h, 4, n_h), dtype=complex)
+    rail_acc_kernel = np.zeros((nf, n_h, 4, n_h), dtype=complex)  # observed at wheel 1
+    for bogie in _BOGIES:
+        b = list(bogie)
+        load = model.load[b].transpose(2, 3, 0, 1)  # (n_r, 2, k, n)
+        # X[f, r, a, (k, n)] = sum_b R[f, r, a, b] L[k, n, r, b]
+        x = (
+            rail[..., 0, None, None] * load[None, :, None, 0]
+            + rail[..., 1, None, None] * load[None, :, None, 1]
+        )  # (nf, n_r, 2, 2, n_h)
+        # one GEMM for all frequencies: rows (i, n'), columns (f, k, n)
+        x = x.transpose(1, 2, 0, 3, 4).reshape(n_r * 2, nf * 2 * n_h)
+        observe = model.observe[b].reshape(2 * n_h, n_r * 2) / model.m
+        block = (observe @ x).reshape(2, n_h, nf, 2, n_h).transpose(2, 0, 1, 3, 4)
+        kernel[np.ix_(range(nf), b, range(n_h), b, range(n_h))] = block
+        if 0 in bogie:
+            weight = np.repeat(-(w_shifted**2).T, 2, axis=0)  # (n_r * 2, nf)
+            x_acc = (x.reshape(n_r * 2, nf, 2 * n_h) * weight[:, :, None]).reshape(n_r * 2, -1)
+            first = model.observe[0].reshape(n_h, n_r * 2) / model.m
+            rail_acc_kernel[:, :, b, :] = (
+                (first @ x_acc).reshape(n_h, nf, 2, n_h).transpose(1, 0, 2, 3)
+            )
+
+    receptance = np.linalg.inv(model.vehicle.dynamic_stiffness(w_harmonic.ravel()))
+    receptance = receptance.reshape(nf, n_h, 10, 10)
+    wheel_cols = receptance[:, :, :, list(WHEEL_DOFS)]  # (nf, n_h, 10, 4)
+    wheel = wheel_cols[:, :, list(WHEEL_DOFS), :]  # (nf, n_h, 4, 4)
+
+    size = 4 * n_h
+    system = kernel.reshape(nf, size, size).copy()
+    system += np.eye(size) / k_h
+    for h in range(n_h):
+        index = np.arange(4) * n_h + h
+        system[np.ix_(range(nf), index, index)] += wheel[:, h]
+    rhs = np.zeros((nf, 4, n_h), dtype=complex)
+    rhs[:, :, model.harmonics] = np.exp(-1j * np.outer(w, model.wheel_lags_s))
+    forces = np.linalg.solve(system, rhs.reshape(nf, size)[..., None])[..., 0]
+    forces = forces.reshape(nf, 4, n_h)  # F_{i,n}
+
+    times = np.arange(n_samples + 1) * model.period_s / n_samples  # 0..T, as in pem
+    harmonic_phase = np.exp(1j * w_harmonic[:, None, :] * times[None, :, None])  # (nf, K, n_h)
+    shifted_phase = np.exp(1j * w_shifted[:, None, :] * times[None, :, None])  # (nf, K, n_r)
+
+    vehicle_acc = -(w_harmonic**2)[:, :, None] * np.einsum("fhdk,fkh->fhd", wheel_cols, forces)
+    rail_acc = -np.einsum("fnkm,fkm->fn", rail_acc_kernel, forces)  # downward force on rail
+    # sleeper and ballast of node 0: sum over the wheels of bogie 1
+    local = np.zeros((nf, 2, model.r.size), dtype=complex)
+    for k in _BOGIES[0]:
+        loaded = np.einsum("knrb,fkn->frb", model.load[[k]], forces[:, [k], :])
+        local -= np.einsum("frcb,frb->fcr", cell[:, :, 2:, :], loaded) / model.m
+    local_acc = -(w_shifted**2)[:, None, :] * local
+
+    out = np.empty((n_samples + 1, len(channels), nf), dtype=complex)
+    for row, name in enumerate(channels):
+        if name in _VEHICLE_ACC:
+            values = np.einsum("fh,fkh->fk", vehicle_acc[:, :, _VEHICLE_ACC[name]], harmonic_phase)
+        elif name.endswith("_force"):
+            i = int(name[len("wheel")]) - 1
+            values = np.einsum("fh,fkh->fk", forces[:, i, :], harmonic_phase)
+        elif name == "rail1_acc":
+            values = np.einsum("fh,fkh->fk", rail_acc, harmonic_phase)
+        else:
+            c = 0 if name == "sleeper1_acc" else 1
+            values = np.einsum("fr,fkr->fk", local_acc[:, c, :], shifted_phase)
+        out[:, row, :] = values.T
+    return out
