@@ -54,6 +54,12 @@ def _build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--f-max", type=_positive_float, default=2000.0, help="Hz (default 2000)")
     predict.add_argument("--n-freq", type=int, default=1200, help="log grid points (default 1200)")
     predict.add_argument(
+        "--solver",
+        choices=["period", "harmonic"],
+        default="period",
+        help="moving model: the paper's period matrices (default) or harmonic balance",
+    )
+    predict.add_argument(
         "--steps",
         type=int,
         help="moving model: time steps per period s (default: 20 per cycle of --f-max)",
@@ -130,7 +136,9 @@ def _predict(args) -> int:
     if args.model == "fixed":
         result = predict_fixed(params, speed, spectrum, grid, m=args.m)
     else:
-        result = predict_moving(params, speed, spectrum, grid, m=args.m, steps=args.steps)
+        result = predict_moving(
+            params, speed, spectrum, grid, m=args.m, steps=args.steps, solver=args.solver
+        )
     settings = ", ".join(f"{k} = {v}" for k, v in result.settings.items() if k != "band_hz")
     print(
         f"model {result.model}, {args.speed_kmh:g} km/h, spectrum {name}, "

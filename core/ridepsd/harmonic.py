@@ -58,10 +58,18 @@ import numpy as np
 from .channels import CHANNELS
 from .geometry import wheel_positions
 from .params import ModelParameters
+from .pem import UnitSpectrumResponse
 from .track import BALLAST_DOF, CELL_DOF, SLEEPER_DOF, cell_matrices, hermite_shape_functions
 from .vehicle import BODY_BOUNCE, BODY_PITCH, BOGIE_BOUNCE, WHEEL_DOFS, vehicle_matrices
 
-__all__ = ["HarmonicModel", "harmonic_model", "harmonic_pseudo_responses", "shape_transform"]
+__all__ = [
+    "HarmonicModel",
+    "harmonic_model",
+    "harmonic_pseudo_responses",
+    "harmonic_unit_spectrum_response",
+    "moving_point_kernel",
+    "shape_transform",
+]
 
 DEFAULT_HARMONICS = 4
 _GAUSS_POINTS = 64
@@ -104,10 +112,17 @@ class HarmonicModel:
         Doppler indices r (shifted frequency w + r Omega / m).
     theta_index : ndarray of int, (n_r,)
         j(r) = (-r) mod m.
-    observe, load : ndarray, (4, 2K+1, n_r, 2) complex
-        O_i(n' m - r) and L_k(n m - r) (zero where |q| > q_max).
-    reduced_mass, reduced_damping, reduced_stiffness : ndarray, (m, 4, 4) complex
-        T_j^H (M, C, K) T_j of the reduced cells (eq. 24, before the modal basis).
+    load : ndarray, (4, 2K+1, n_r, 2) complex
+        L_k(n m - r) (zero where |q| > q_max).
+    kernel_maps : ndarray, (2, (2 (2K+1))², 4 n_r) complex
+        Per bogie: A(i n', k n) = kernel_maps @ R, R the rail receptances R_ab(r)
+        flattened over (r, a, b) (frequency independent).
+    rail_maps : ndarray, (2 (2K+1)², 4 n_r) complex
+        The same for the rail under wheel 1 from the wheels of bogie 1.
+    poles : ndarray, (n_r, 8) complex
+        State-space poles of the reduced cell j(r).
+    residues : ndarray, (n_r, 8, 4, 2) complex
+        Their residues: R_j(w)[:, (w_a, theta_a)] = sum_p residues_p / (i w - pole_p).
     vehicle : VehicleMatrices
     contact_stiffness_n_per_m : float
     wheel_lags_s : ndarray, (4,)
@@ -119,11 +134,11 @@ class HarmonicModel:
     m: int
     r: np.ndarray
     theta_index: np.ndarray
-    observe: np.ndarray
     load: np.ndarray
-    reduced_mass: np.ndarray
-    reduced_damping: np.ndarray
-    reduced_stiffness: np.ndarray
+    kernel_maps: np.ndarray
+    rail_maps: np.ndarray
+    poles: np.ndarray
+    residues: np.ndarray
     vehicle: object
     contact_stiffness_n_per_m: float
     wheel_lags_s: np.ndarray
@@ -158,75 +173,74 @@ def harmonic_model(
     load = shape[None] * np.conj(phase)[..., None]
     observe = np.conj(shape)[None] * phase[..., None]
 
-    cell = cell_matrices(params.track)
-    reduced = []
-    for matrix in (cell.mass, cell.damping, cell.stiffness):
-        blocks = np.empty((m, 4, 4), dtype=complex)
-        for j in range(m):
-            t_j = np.zeros((CELL_DOF, 4), dtype=complex)
-            t_j[0, 0] = t_j[1, 1] = 1.0
-            t_j[2, 0] = t_j[3, 1] = np.exp(2j * np.pi * j / m)  # eq. 19
-            t_j[SLEEPER_DOF, 2] = t_j[BALLAST_DOF, 3] = 1.0
-            blocks[j] = t_j.conj().T @ matrix @ t_j
-        reduced.append(blocks)
+    n_h = n_values.size
+    kernel_maps = np.empty((len(_BOGIES), (2 * n_h) ** 2, 4 * r.size), dtype=complex)
+    for index, bogie in enumerate(_BOGIES):
+        b = list(bogie)
+        # G[(i n'), (k n), r, a, b] = O_i(n' m - r)_a L_k(n m - r)_b / m
+        g = np.einsum("iNra,knrb->iNknrab", observe[b], load[b]) / m
+        kernel_maps[index] = g.reshape((2 * n_h) ** 2, 4 * r.size)
+    rail = np.einsum("Nra,knrb->Nknrab", observe[0], load[list(_BOGIES[0])]) / m
+    poles, residues = _cell_poles(params, m)
+    j = np.mod(-r, m)
     return HarmonicModel(
         speed_mps=float(speed_mps),
         period_s=spacing / speed_mps,
         harmonics=int(harmonics),
         m=int(m),
         r=r,
-        theta_index=np.mod(-r, m),
-        observe=observe,
+        theta_index=j,
         load=load,
-        reduced_mass=reduced[0],
-        reduced_damping=reduced[1],
-        reduced_stiffness=reduced[2],
+        kernel_maps=kernel_maps,
+        rail_maps=rail.reshape(2 * n_h * n_h, 4 * r.size),
+        poles=poles[j],
+        residues=residues[j],
         vehicle=vehicle_matrices(params.vehicle),
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
         wheel_lags_s=wheels.time_lags_s(speed_mps),
     )
 
 
-def _inverse_2x2(a: np.ndarray) -> np.ndarray:
-    """Inverse of a stack of 2x2 matrices (..., 2, 2) by the explicit formula."""
-    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
-    out = np.empty_like(a)
-    out[..., 0, 0] = a[..., 1, 1] / det
-    out[..., 1, 1] = a[..., 0, 0] / det
-    out[..., 0, 1] = -a[..., 0, 1] / det
-    out[..., 1, 0] = -a[..., 1, 0] / det
-    return out
+def _cell_poles(params: ModelParameters, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Poles (m, 8) and residues (m, 8, 4, 2) of the reduced cells' receptances.
 
-
-def _multiply_2x2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Product of stacks of 2x2 matrices, written out (much faster than matmul here)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=complex)
-    for i in range(2):
-        for k in range(2):
-            out[..., i, k] = a[..., i, 0] * b[..., 0, k] + a[..., i, 1] * b[..., 1, k]
-    return out
+    For the reduced cell of theta_j (eqs. 19, 24: M_j, C_j, K_j = T_j^H (M, C, K) T_j),
+    (K_j - w² M_j + i w C_j)^-1 = sum_p v_p u_p^T / (i w - lambda_p) with the eigenpairs
+    of the first-order form; only the columns of the rail interface loads are kept.
+    """
+    cell = cell_matrices(params.track)
+    poles = np.empty((m, 8), dtype=complex)
+    residues = np.empty((m, 8, 4, 2), dtype=complex)
+    for j in range(m):
+        t_j = np.zeros((CELL_DOF, 4), dtype=complex)
+        t_j[0, 0] = t_j[1, 1] = 1.0
+        t_j[2, 0] = t_j[3, 1] = np.exp(2j * np.pi * j / m)  # eq. 19
+        t_j[SLEEPER_DOF, 2] = t_j[BALLAST_DOF, 3] = 1.0
+        m_j, c_j, k_j = (t_j.conj().T @ a @ t_j for a in (cell.mass, cell.damping, cell.stiffness))
+        inverse_mass = np.linalg.inv(m_j)
+        state = np.block(
+            [[np.zeros((4, 4)), np.eye(4)], [-inverse_mass @ k_j, -inverse_mass @ c_j]]
+        )
+        lam, vectors = np.linalg.eig(state)
+        inputs = np.linalg.solve(vectors, np.vstack([np.zeros((4, 4)), inverse_mass]))
+        poles[j] = lam
+        residues[j] = vectors[:4, :].T[:, :, None] * inputs[:, None, :2]
+    return poles, residues
 
 
 def _cell_receptance(model: HarmonicModel, w_shifted: np.ndarray) -> np.ndarray:
-    """Receptance of the reduced cells j(r) at the shifted frequencies: (nf, n_r, 4, 2).
+    """Receptance of the reduced cells j(r) at w_r: (nf, n_r, 4, 2) (from poles/residues).
 
     Columns: unit loads on the rail interface (w_a, theta_a); rows: w_a, theta_a,
-    sleeper, ballast. The sleeper and ballast are condensed (a 2x2 Schur complement).
+    sleeper, ballast (sleeper and ballast respond; they carry no load).
     """
-    j = model.theta_index
-    w = w_shifted[..., None, None]
-    dynamic = (
-        model.reduced_stiffness[j][None]
-        - w**2 * model.reduced_mass[j][None]
-        + 1j * w * model.reduced_damping[j][None]
+    factors = 1.0 / (1j * w_shifted[:, :, None] - model.poles[None])  # (nf, n_r, 8)
+    flat = model.residues.reshape(model.r.size, 8, 8)
+    return (
+        np.matmul(factors.transpose(1, 0, 2), flat)
+        .transpose(1, 0, 2)
+        .reshape((*w_shifted.shape, 4, 2))
     )
-    rail, coupling = dynamic[..., :2, :2], dynamic[..., :2, 2:]
-    back, internal = dynamic[..., 2:, :2], dynamic[..., 2:, 2:]
-    internal_inverse = _inverse_2x2(internal)
-    condensed = rail - _multiply_2x2(coupling, _multiply_2x2(internal_inverse, back))
-    rail_receptance = _inverse_2x2(condensed)
-    inner = -_multiply_2x2(internal_inverse, _multiply_2x2(back, rail_receptance))
-    return np.concatenate([rail_receptance, inner], axis=-2)
 
 
 def harmonic_pseudo_responses(
@@ -234,7 +248,7 @@ def harmonic_pseudo_responses(
     frequencies_hz: np.ndarray,
     channels: tuple[str, ...] = tuple(CHANNELS),
     n_samples: int = 16,
-    chunk: int = 64,
+    chunk: int = 256,
 ) -> np.ndarray:
     """Pseudo-responses at t_q = q T / n_samples, q = 0..n_samples: (K + 1, n_channels, nf).
 
@@ -250,41 +264,69 @@ def harmonic_pseudo_responses(
     return out
 
 
-def _responses(model, w, channels, n_samples):
+def harmonic_unit_spectrum_response(
+    model: HarmonicModel,
+    frequencies_hz: np.ndarray,
+    channels: tuple[str, ...] = tuple(CHANNELS),
+    n_samples: int = 16,
+) -> UnitSpectrumResponse:
+    """Unit-spectrum responses (same object as the period-matrix solver's)."""
+    y = harmonic_pseudo_responses(model, frequencies_hz, channels, n_samples)
+    return UnitSpectrumResponse(
+        speed_mps=model.speed_mps,
+        frequencies_hz=np.asarray(frequencies_hz, dtype=float),
+        channels=tuple(channels),
+        sample_times_s=np.arange(n_samples + 1) * model.period_s / n_samples,
+        gain=np.abs(y) ** 2,
+    )
+
+
+def _shifted_frequencies(model: HarmonicModel, w: np.ndarray):
+    """w + n Omega (nf, 2K+1) and the Doppler-shifted w_r = w + r Omega / m (nf, n_r)."""
     big_omega = 2.0 * np.pi / model.period_s
+    harmonics = np.arange(-model.harmonics, model.harmonics + 1)
+    return (
+        w[:, None] + harmonics[None, :] * big_omega,
+        w[:, None] + model.r[None, :] * big_omega / model.m,
+    )
+
+
+def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarray):
+    """A_ik(n', n): rail deflection at wheel i, harmonic n', per unit upward force of
+    wheel k at harmonic n (m/N), for each frequency: (nf, 4, 2K+1, 4, 2K+1).
+
+    Wheels of different bogies do not interact (eqs. 31-32: separate rings).
+    """
+    w = np.asarray(angular_frequency_rad_s, dtype=float)
+    _, w_shifted = _shifted_frequencies(model, w)
+    rail = _cell_receptance(model, w_shifted)[:, :, :2, :]
+    return _kernel(model, rail)
+
+
+def _kernel(model: HarmonicModel, rail: np.ndarray) -> np.ndarray:
+    nf, n_h = rail.shape[0], 2 * model.harmonics + 1
+    rail_flat = rail.reshape(nf, -1).T  # (4 n_r, nf): R_ab(r) per frequency
+    kernel = np.zeros((nf, 4, n_h, 4, n_h), dtype=complex)
+    for index, bogie in enumerate(_BOGIES):
+        block = (model.kernel_maps[index] @ rail_flat).T.reshape(nf, 2, n_h, 2, n_h)
+        kernel[np.ix_(range(nf), list(bogie), range(n_h), list(bogie), range(n_h))] = block
+    return kernel
+
+
+def _responses(model, w, channels, n_samples):
     k_h = model.contact_stiffness_n_per_m
     n_h = 2 * model.harmonics + 1
-    harmonics = np.arange(-model.harmonics, model.harmonics + 1)
     nf = w.size
-    w_harmonic = w[:, None] + harmonics[None, :] * big_omega  # (nf, 2K+1)
-    w_shifted = w[:, None] + model.r[None, :] * big_omega / model.m  # (nf, n_r)
+    w_harmonic, w_shifted = _shifted_frequencies(model, w)
     cell = _cell_receptance(model, w_shifted)  # (nf, n_r, 4, 2)
     rail = cell[:, :, :2, :]  # (nf, n_r, 2, 2)
-
-    # kernel A_ik(n', n) per bogie ring; wheels of different bogies do not interact
-    n_r = model.r.size
-    kernel = np.zeros((nf, 4, n_h, 4, n_h), dtype=complex)
-    rail_acc_kernel = np.zeros((nf, n_h, 4, n_h), dtype=complex)  # observed at wheel 1
-    for bogie in _BOGIES:
-        b = list(bogie)
-        load = model.load[b].transpose(2, 3, 0, 1)  # (n_r, 2, k, n)
-        # X[f, r, a, (k, n)] = sum_b R[f, r, a, b] L[k, n, r, b]
-        x = (
-            rail[..., 0, None, None] * load[None, :, None, 0]
-            + rail[..., 1, None, None] * load[None, :, None, 1]
-        )  # (nf, n_r, 2, 2, n_h)
-        # one GEMM for all frequencies: rows (i, n'), columns (f, k, n)
-        x = x.transpose(1, 2, 0, 3, 4).reshape(n_r * 2, nf * 2 * n_h)
-        observe = model.observe[b].reshape(2 * n_h, n_r * 2) / model.m
-        block = (observe @ x).reshape(2, n_h, nf, 2, n_h).transpose(2, 0, 1, 3, 4)
-        kernel[np.ix_(range(nf), b, range(n_h), b, range(n_h))] = block
-        if 0 in bogie:
-            weight = np.repeat(-(w_shifted**2).T, 2, axis=0)  # (n_r * 2, nf)
-            x_acc = (x.reshape(n_r * 2, nf, 2 * n_h) * weight[:, :, None]).reshape(n_r * 2, -1)
-            first = model.observe[0].reshape(n_h, n_r * 2) / model.m
-            rail_acc_kernel[:, :, b, :] = (
-                (first @ x_acc).reshape(n_h, nf, 2, n_h).transpose(1, 0, 2, 3)
-            )
+    kernel = _kernel(model, rail)
+    # rail under wheel 1, material acceleration: R replaced by -w_r² R
+    rail_acc_flat = (rail * (-(w_shifted**2))[:, :, None, None]).reshape(nf, -1).T
+    rail_acc_kernel = np.zeros((nf, n_h, 4, n_h), dtype=complex)
+    rail_acc_kernel[:, :, list(_BOGIES[0]), :] = (model.rail_maps @ rail_acc_flat).T.reshape(
+        nf, n_h, 2, n_h
+    )
 
     receptance = np.linalg.inv(model.vehicle.dynamic_stiffness(w_harmonic.ravel()))
     receptance = receptance.reshape(nf, n_h, 10, 10)

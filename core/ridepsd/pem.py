@@ -27,6 +27,7 @@ from .result import ChannelSpectrum, SpectralResult
 from .spectra import TrackSpectrum
 
 __all__ = [
+    "SOLVERS",
     "UnitSpectrumResponse",
     "moving_period_matrices",
     "predict_moving",
@@ -189,6 +190,9 @@ def moving_period_matrices(
     return period_matrices(system, names, n_samples=n_samples)
 
 
+SOLVERS = ("period", "harmonic")
+
+
 def predict_moving(
     params: ModelParameters,
     speed_mps: float,
@@ -200,14 +204,20 @@ def predict_moving(
     n_samples: int = DEFAULT_SAMPLES,
     channels: tuple[str, ...] | None = None,
     ring_layout: str = "per_bogie",
+    solver: str = "period",
+    harmonics: int | None = None,
 ) -> SpectralResult:
     """PSDs and standard deviations of the moving-vehicle model at one speed.
 
-    ``frequencies_hz`` defaults to :func:`ridepsd.grids.frequency_grid` over 0.5-2000 Hz;
-    the other arguments are those of :func:`moving_period_matrices`. The result's
-    ``psd_per_hz`` and ``std`` are at t = 0 (wheel 1 above a sleeper); ``period_std``
-    holds the period mean, minimum and maximum.
+    ``solver`` is ``period`` (the paper's period matrices; ``steps``, ``steps_per_cycle``
+    and ``ring_layout`` as in :func:`moving_period_matrices`) or ``harmonic``
+    (:mod:`ridepsd.harmonic`; ``harmonics`` K, default 4). ``frequencies_hz`` defaults to
+    :func:`ridepsd.grids.frequency_grid` over 0.5-2000 Hz. The result's ``psd_per_hz``
+    and ``std`` are at t = 0 (wheel 1 above a sleeper); ``period_std`` holds the period
+    mean, minimum and maximum.
     """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver = {solver!r}; allowed: {', '.join(SOLVERS)}")
     if frequencies_hz is None:
         frequencies_hz = frequency_grid(
             speed_mps=speed_mps,
@@ -215,26 +225,31 @@ def predict_moving(
             discontinuities_hz=spectrum.switch_frequencies_hz(speed_mps),
         )
     frequencies_hz = np.asarray(frequencies_hz, dtype=float)
-    matrices = moving_period_matrices(
-        params,
-        speed_mps,
-        float(frequencies_hz.max()),
-        m,
-        steps,
-        steps_per_cycle,
-        n_samples,
-        channels,
-        ring_layout,
+    names = tuple(channels) if channels is not None else tuple(CHANNELS)
+    settings = {"solver": solver, "m": m, "n_samples": n_samples}
+    if solver == "harmonic":
+        from .harmonic import DEFAULT_HARMONICS, harmonic_model, harmonic_unit_spectrum_response
+
+        k = DEFAULT_HARMONICS if harmonics is None else harmonics
+        model = harmonic_model(params, speed_mps, m=m, harmonics=k)
+        response = harmonic_unit_spectrum_response(model, frequencies_hz, names, n_samples)
+        settings["harmonics"] = k
+    else:
+        matrices = moving_period_matrices(
+            params,
+            speed_mps,
+            float(frequencies_hz.max()),
+            m,
+            steps,
+            steps_per_cycle,
+            n_samples,
+            names,
+            ring_layout,
+        )
+        response = unit_spectrum_response(matrices, frequencies_hz)
+        settings.update(steps=matrices.steps, ring_layout=ring_layout)
+    settings.update(
+        band_hz=[float(frequencies_hz[0]), float(frequencies_hz[-1])],
+        n_freq=int(frequencies_hz.size),
     )
-    response = unit_spectrum_response(matrices, frequencies_hz)
-    return response.to_result(
-        spectrum,
-        settings={
-            "m": m,
-            "steps": matrices.steps,
-            "n_samples": n_samples,
-            "ring_layout": ring_layout,
-            "band_hz": [float(frequencies_hz[0]), float(frequencies_hz[-1])],
-            "n_freq": int(frequencies_hz.size),
-        },
-    )
+    return response.to_result(spectrum, settings=settings)

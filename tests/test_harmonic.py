@@ -1,0 +1,166 @@
+"""The harmonic-balance solver: kernel against independent computations, and against
+the period-matrix solver."""
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg
+
+from ridepsd.channels import CHANNELS
+from ridepsd.grids import frequency_grid
+from ridepsd.harmonic import harmonic_model, harmonic_pseudo_responses, moving_point_kernel
+from ridepsd.pem import (
+    UnitSpectrumResponse,
+    moving_period_matrices,
+    pseudo_responses,
+    unit_spectrum_response,
+)
+from ridepsd.spectra import spectrum_by_name
+from ridepsd.track import chain_matrices, floquet_track, hermite_shape_functions
+
+FRA6 = spectrum_by_name("fra6")
+
+
+def _physical_ring_kernel(params, speed, m, w, p_load, p_observe, n_load, n_observe, s_max):
+    """A(n', n) for one load/observation pair on the ring in physical coordinates.
+
+    The harmonic load exp(i (w + n Omega) t) at p_load + t/T is periodic over m T up to
+    that factor: its nodal loads are expanded in harmonics s Omega / m by quadrature over
+    the m cells it crosses, each harmonic is solved directly on the assembled ring, and
+    the deflection at p_observe + t/T is projected on exp(i (w + n' Omega) t). No Floquet
+    transform and no wavenumber sums.
+    """
+    mass, damping, stiffness = chain_matrices(params.track, m, periodic=True)
+    spacing = params.track.sleeper_spacing_m
+    big_omega = 2 * np.pi * speed / spacing
+    nodes, weights = np.polynomial.legendre.leggauss(128)  # resolves exp(i 2 pi s tau / m)
+    tau = np.concatenate([c + 0.5 * (nodes + 1) for c in range(m)])  # t / T over [0, m)
+    quad = np.tile(0.5 * weights, m) / m
+
+    def rail_rows(p):
+        """(n_points, 4m) interpolation of the rail deflection at positions p (cells)."""
+        cell = np.floor(p).astype(int)
+        zeta = p - cell
+        shapes = hermite_shape_functions(zeta, spacing)
+        rows = np.zeros((p.size, 4 * m))
+        for col, (node, dof) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+            np.add.at(rows, (np.arange(p.size), 4 * ((cell + node) % m) + dof), shapes[:, col])
+        return rows
+
+    # the load positions are offset by the fractional part only: the ring is periodic
+    load_rows = rail_rows(np.mod(p_load, m) + tau)
+    observe_rows = rail_rows(np.mod(p_observe, m) + tau)
+    total = 0.0
+    for s in range(-s_max, s_max + 1):
+        harmonic = np.exp(-2j * np.pi * s * tau / m)
+        load = (quad * harmonic) @ load_rows  # nodal loads of harmonic s
+        freq = w + n_load * big_omega + s * big_omega / m
+        z = (stiffness - freq**2 * mass + 1j * freq * damping).tocsc()
+        u = scipy.sparse.linalg.spsolve(z, load)
+        deflection = observe_rows @ u  # at the moving observation point
+        project = np.exp(2j * np.pi * ((n_load - n_observe) * m + s) * tau / m)
+        total += np.sum(quad * deflection * project) * 1.0
+    return total
+
+
+@pytest.mark.parametrize("f_hz", (3.0, 51.0, 400.0))
+def test_moving_point_kernel_equals_a_physical_ring_computation(params, f_hz):
+    speed, m = 100 / 3.6, 8
+    model = harmonic_model(params, speed, m=m, harmonics=2, q_max=16 * m)
+    kernel = moving_point_kernel(model, np.array([2 * np.pi * f_hz]))[0]
+    spacing = params.track.sleeper_spacing_m
+    positions = -np.asarray(params.vehicle.wheel_offsets_m) / spacing
+    scale = np.abs(kernel).max()
+    for i, k in ((0, 0), (0, 1), (1, 0)):
+        for n_obs, n_load in ((0, 0), (1, 0), (-1, 1), (2, -1)):
+            reference = _physical_ring_kernel(
+                params,
+                speed,
+                m,
+                2 * np.pi * f_hz,
+                positions[k],
+                positions[i],
+                n_load,
+                n_obs,
+                s_max=16 * m,
+            )
+            ours = kernel[i, n_obs + 2, k, n_load + 2]
+            # both truncate the same slowly decaying wavenumber sum at 16 m terms; they
+            # then agree to ~1e-11 of the kernel's size
+            assert abs(ours - reference) < 1e-8 * scale, (i, k, n_obs, n_load)
+
+
+def test_quasi_static_kernel_holds_the_fourier_coefficients_of_the_static_receptance(params):
+    # v -> 0 and w -> 0: a wheel creeping through a bay sees the static point receptance
+    # alpha(p); harmonic n' - n of the kernel is its Fourier coefficient along the bay
+    speed, m = 1e-4, 20
+    model = harmonic_model(params, speed, m=m, harmonics=3, q_max=8 * m)
+    kernel = moving_point_kernel(model, np.array([1e-9]))[0]
+    track = floquet_track(params.track, m)
+    zeta = np.arange(64) / 64
+    alpha = np.array(
+        [
+            track.cell_response(np.array([0.0]), z, 0)[0, :4] @ hermite_shape_functions(z, 0.545)
+            for z in zeta
+        ]
+    ).real
+    coefficients = np.fft.fft(alpha) / zeta.size  # c_d of exp(+i 2 pi d zeta)
+    for delta in (0, 1, 2, -1):
+        # kernel(n', n) multiplies exp(i (n' - n) Omega t) = exp(i 2 pi delta zeta)
+        assert kernel[0, 3 + delta, 0, 3] == pytest.approx(coefficients[delta % 64], abs=1e-13)
+    assert abs(coefficients[0].real - 7.59e-9) < 0.05e-9  # the mean is the sleeper value
+
+
+def test_period_matrix_solver_converges_to_the_harmonic_one_at_second_order(params):
+    speed = 100 / 3.6
+    f = np.array([51.0, 300.0])
+    reference = harmonic_pseudo_responses(
+        harmonic_model(params, speed, harmonics=8, q_max=160), f, n_samples=4
+    )
+    channels = list(CHANNELS)
+    rows = [channels.index("wheel1_force"), channels.index("sleeper1_acc")]
+    errors = []
+    for steps in (64, 128, 256):
+        y = pseudo_responses(moving_period_matrices(params, speed, steps=steps, n_samples=4), f)
+        errors.append(np.abs(y[0, rows] - reference[0, rows]) / np.abs(reference[0, rows]))
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    # Newmark's average-acceleration rule: error ~ dt^2, so halving dt divides it by ~4
+    for ratio in ratios:
+        assert np.all((ratio > 3.0) & (ratio < 5.0)), ratios
+
+
+@pytest.mark.parametrize(("speed_kmh", "steps_per_cycle"), [(100.0, 40), (250.0, 80)])
+def test_standard_deviations_of_the_two_solvers_agree_within_0_1_percent(
+    params, speed_kmh, steps_per_cycle
+):
+    speed = speed_kmh / 3.6
+    grid = frequency_grid(
+        n_log=600,
+        speed_mps=speed,
+        sleeper_spacing_m=0.545,
+        discontinuities_hz=FRA6.switch_frequencies_hz(speed),
+    )
+    model = harmonic_model(params, speed)
+    harmonic = UnitSpectrumResponse(
+        speed,
+        grid,
+        tuple(CHANNELS),
+        np.arange(17) * model.period_s / 16,
+        np.abs(harmonic_pseudo_responses(model, grid)) ** 2,
+    ).to_result(FRA6)
+    # Newmark's error falls as dt^2; at 250 km/h the period maximum of the wheel force
+    # needs 80 steps per 2 kHz cycle to come within 0.04 % (0.13 % at 40)
+    period = unit_spectrum_response(
+        moving_period_matrices(params, speed, steps_per_cycle=steps_per_cycle), grid
+    ).to_result(FRA6)
+    for name in (
+        "body_acc",
+        "bogie1_acc",
+        "wheel1_force",
+        "wheel2_force",
+        "sleeper1_acc",
+        "ballast1_acc",
+    ):
+        a, b = harmonic.channels[name], period.channels[name]
+        assert a.std == pytest.approx(b.std, rel=1e-3), name
+        for key in ("mean", "min", "max"):
+            assert a.period_std[key] == pytest.approx(b.period_std[key], rel=1e-3), (name, key)
