@@ -182,6 +182,7 @@ def harmonic_model(
         kernel_maps[index] = g.reshape((2 * n_h) ** 2, 4 * r.size)
     rail = np.einsum("Nra,knrb->Nknrab", observe[0], load[list(_BOGIES[0])]) / m
     poles, residues = _cell_poles(params, m)
+    vehicle = vehicle_matrices(params.vehicle)
     j = np.mod(-r, m)
     return HarmonicModel(
         speed_mps=float(speed_mps),
@@ -195,19 +196,31 @@ def harmonic_model(
         rail_maps=rail.reshape(2 * n_h * n_h, 4 * r.size),
         poles=poles[j],
         residues=residues[j],
-        vehicle=vehicle_matrices(params.vehicle),
+        vehicle=vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
         wheel_lags_s=wheels.time_lags_s(speed_mps),
     )
 
 
-def _cell_poles(params: ModelParameters, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Poles (m, 8) and residues (m, 8, 4, 2) of the reduced cells' receptances.
+def _poles_residues(mass, damping, stiffness, load_columns):
+    """Poles (2n,) and residues (2n, n, len(load_columns)) of (K - w² M + i w C)^-1.
 
-    For the reduced cell of theta_j (eqs. 19, 24: M_j, C_j, K_j = T_j^H (M, C, K) T_j),
-    (K_j - w² M_j + i w C_j)^-1 = sum_p v_p u_p^T / (i w - lambda_p) with the eigenpairs
-    of the first-order form; only the columns of the rail interface loads are kept.
+    (K - w² M + i w C)^-1 = sum_p v_p u_p^T / (i w - lambda_p), from the eigenpairs of
+    the first-order form; only the columns of ``load_columns`` are kept.
     """
+    n = mass.shape[0]
+    inverse_mass = np.linalg.inv(mass)
+    state = np.block(
+        [[np.zeros((n, n)), np.eye(n)], [-inverse_mass @ stiffness, -inverse_mass @ damping]]
+    )
+    lam, vectors = np.linalg.eig(state)
+    inputs = np.linalg.solve(vectors, np.vstack([np.zeros((n, n)), inverse_mass]))
+    return lam, vectors[:n, :].T[:, :, None] * inputs[:, None, load_columns]
+
+
+def _cell_poles(params: ModelParameters, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Poles (m, 8) and residues (m, 8, 4, 2) of the reduced cells' receptances
+    (eqs. 19, 24: M_j, C_j, K_j = T_j^H (M, C, K) T_j; loads on the rail interface)."""
     cell = cell_matrices(params.track)
     poles = np.empty((m, 8), dtype=complex)
     residues = np.empty((m, 8, 4, 2), dtype=complex)
@@ -216,15 +229,8 @@ def _cell_poles(params: ModelParameters, m: int) -> tuple[np.ndarray, np.ndarray
         t_j[0, 0] = t_j[1, 1] = 1.0
         t_j[2, 0] = t_j[3, 1] = np.exp(2j * np.pi * j / m)  # eq. 19
         t_j[SLEEPER_DOF, 2] = t_j[BALLAST_DOF, 3] = 1.0
-        m_j, c_j, k_j = (t_j.conj().T @ a @ t_j for a in (cell.mass, cell.damping, cell.stiffness))
-        inverse_mass = np.linalg.inv(m_j)
-        state = np.block(
-            [[np.zeros((4, 4)), np.eye(4)], [-inverse_mass @ k_j, -inverse_mass @ c_j]]
-        )
-        lam, vectors = np.linalg.eig(state)
-        inputs = np.linalg.solve(vectors, np.vstack([np.zeros((4, 4)), inverse_mass]))
-        poles[j] = lam
-        residues[j] = vectors[:4, :].T[:, :, None] * inputs[:, None, :2]
+        reduced = (t_j.conj().T @ a @ t_j for a in (cell.mass, cell.damping, cell.stiffness))
+        poles[j], residues[j] = _poles_residues(*reduced, [0, 1])
     return poles, residues
 
 
@@ -328,10 +334,14 @@ def _responses(model, w, channels, n_samples):
         nf, n_h, 2, n_h
     )
 
-    receptance = np.linalg.inv(model.vehicle.dynamic_stiffness(w_harmonic.ravel()))
-    receptance = receptance.reshape(nf, n_h, 10, 10)
-    wheel_cols = receptance[:, :, :, list(WHEEL_DOFS)]  # (nf, n_h, 10, 4)
-    wheel = wheel_cols[:, :, list(WHEEL_DOFS), :]  # (nf, n_h, 4, 4)
+    # vehicle response to the wheel forces at w + n Omega (eq. 26); a direct solve (a
+    # partial-fraction sum would lose the body's tiny high-frequency response)
+    unit = np.zeros((10, 4))
+    unit[list(WHEEL_DOFS), range(4)] = 1.0
+    dynamic = model.vehicle.dynamic_stiffness(w_harmonic.ravel())
+    wheel_cols = np.linalg.solve(dynamic, np.broadcast_to(unit, (dynamic.shape[0], 10, 4)))
+    wheel_cols = wheel_cols.reshape(nf, n_h, 10, 4)
+    wheel = wheel_cols[:, :, list(WHEEL_DOFS), :]  # H_w, (nf, n_h, 4, 4)
 
     size = 4 * n_h
     system = kernel.reshape(nf, size, size).copy()
@@ -346,16 +356,20 @@ def _responses(model, w, channels, n_samples):
 
     times = np.arange(n_samples + 1) * model.period_s / n_samples  # 0..T, as in pem
     harmonic_phase = np.exp(1j * w_harmonic[:, None, :] * times[None, :, None])  # (nf, K, n_h)
-    shifted_phase = np.exp(1j * w_shifted[:, None, :] * times[None, :, None])  # (nf, K, n_r)
+    # exp(i w_r t) = exp(i w t) exp(i r Omega t / m): the second factor is frequency free
+    carrier = np.exp(1j * np.outer(w, times))  # (nf, K)
+    doppler = np.exp(2j * np.pi * np.outer(model.r, times) / (model.m * model.period_s))
 
     vehicle_acc = -(w_harmonic**2)[:, :, None] * np.einsum("fhdk,fkh->fhd", wheel_cols, forces)
     rail_acc = -np.einsum("fnkm,fkm->fn", rail_acc_kernel, forces)  # downward force on rail
-    # sleeper and ballast of node 0: sum over the wheels of bogie 1
-    local = np.zeros((nf, 2, model.r.size), dtype=complex)
-    for k in _BOGIES[0]:
-        loaded = np.einsum("knrb,fkn->frb", model.load[[k]], forces[:, [k], :])
-        local -= np.einsum("frcb,frb->fcr", cell[:, :, 2:, :], loaded) / model.m
-    local_acc = -(w_shifted**2)[:, None, :] * local
+    # sleeper and ballast of node 0 from the wheels of bogie 1: loads per wavenumber
+    first = list(_BOGIES[0])
+    n_r = model.r.size
+    load = model.load[first].reshape(2 * n_h, n_r * 2)
+    loaded = (forces[:, first, :].reshape(nf, 2 * n_h) @ load).reshape(nf, n_r, 2)
+    inner = cell[:, :, 2:, :]  # sleeper and ballast rows, (nf, n_r, 2, 2)
+    local = -(inner[..., 0] * loaded[:, :, None, 0] + inner[..., 1] * loaded[:, :, None, 1])
+    local_acc = -(w_shifted**2)[:, :, None] * local / model.m  # (nf, n_r, 2)
 
     out = np.empty((n_samples + 1, len(channels), nf), dtype=complex)
     for row, name in enumerate(channels):
@@ -368,6 +382,6 @@ def _responses(model, w, channels, n_samples):
             values = np.einsum("fh,fkh->fk", rail_acc, harmonic_phase)
         else:
             c = 0 if name == "sleeper1_acc" else 1
-            values = np.einsum("fr,fkr->fk", local_acc[:, c, :], shifted_phase)
+            values = carrier * (local_acc[:, :, c] @ doppler)
         out[:, row, :] = values.T
     return out
