@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ from .grids import frequency_grid
 from .montecarlo import monte_carlo_samples, track_run
 from .params import ModelParameters
 from .pem import predict_moving, steps_per_period
+from .progress import ProgressBar
 from .spectra import TrackSpectrum
 
 __all__ = ["MonteCarloEstimate", "estimate", "run_monte_carlo", "table_4"]
@@ -120,8 +120,8 @@ def run_monte_carlo(
     window = np.empty((len(channels), n_samples))
     phase = np.empty((len(channels), n_samples, steps))
     cpu = 0.0
-    start = time.perf_counter()
     done = 0
+    bar = ProgressBar(n_samples, "Monte-Carlo", "samples", enabled=show_progress)
     tasks = [(params, spectrum, run, band_hz, seed, b, channels) for b in batches]
     if jobs == 1:
         results = map(_batch, tasks)
@@ -134,25 +134,12 @@ def run_monte_carlo(
             phase[:, indices] = result.phase_mean_square
             cpu += result.seconds
             done += len(indices)
-            if show_progress:
-                _progress(done, n_samples, time.perf_counter() - start)
+            bar.update(done)
     finally:
         if jobs > 1:
             pool.shutdown(cancel_futures=True)
-    if show_progress:
-        sys.stderr.write("\n")
+    bar.close()
     return window, phase, cpu, run
-
-
-def _progress(done: int, total: int, elapsed_s: float) -> None:
-    width = 30
-    filled = int(width * done / total)
-    eta = elapsed_s / done * (total - done)
-    sys.stderr.write(
-        f"\rMonte-Carlo [{'#' * filled}{'.' * (width - filled)}] {done}/{total} samples, "
-        f"{elapsed_s:5.0f} s, ETA {eta:5.0f} s"
-    )
-    sys.stderr.flush()
 
 
 def table_4(

@@ -1,0 +1,116 @@
+"""On-disk cache of per-speed unit-spectrum responses.
+
+One ``.npz`` file per speed, named by a SHA-256 key of everything that changes the
+result (parameters, speed, frequency grid, solver settings, channels, code version).
+Writes are atomic (a temporary file in the same folder, flushed, then ``os.replace``), so
+two processes filling the same cache never leave a half-written file: the last complete
+write wins and both are identical. Every load is verified (readable, the stored key
+equals the expected key, shapes agree, SHA-256 of the data matches); anything else is
+reported through the ``warn`` callback, removed and treated as missing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+
+__all__ = ["ResponseCache", "cache_key", "default_cache_dir"]
+
+
+def default_cache_dir() -> Path:
+    """``$RIDEPSD_CACHE_DIR``, else ``$XDG_CACHE_HOME/ridepsd``, else ``~/.cache/ridepsd``."""
+    if os.environ.get("RIDEPSD_CACHE_DIR"):
+        return Path(os.environ["RIDEPSD_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "ridepsd"
+
+
+def cache_key(fields: dict) -> str:
+    """SHA-256 hex digest of a JSON-serialisable description (plus the code version)."""
+    text = json.dumps({"code_version": __version__, **fields}, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        array = np.ascontiguousarray(arrays[name])
+        digest.update(name.encode())
+        digest.update(str(array.dtype).encode() + str(array.shape).encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+class ResponseCache:
+    """A folder of verified per-speed result files.
+
+    Parameters
+    ----------
+    directory : path
+        Created if missing.
+    warn : callable(str), optional
+        Receives a message for every discarded file (default: ignore).
+    """
+
+    def __init__(self, directory: str | Path, warn=None):
+        self.directory = Path(directory)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.warn = warn or (lambda message: None)
+
+    def path(self, key: str) -> Path:
+        """File of a key."""
+        return self.directory / f"{key}.npz"
+
+    def load(self, key: str, expected_shapes: dict[str, tuple] | None = None):
+        """Arrays stored under ``key`` (dict), or None if missing or invalid (then removed)."""
+        path = self.path(key)
+        if not path.exists():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+            stored_key = str(arrays.pop("__key__"))
+            stored_sum = str(arrays.pop("__checksum__"))
+        except Exception as error:  # corrupt/truncated zip, missing members, bad header
+            return self._discard(path, f"unreadable ({type(error).__name__}: {error})")
+        if stored_key != key:
+            return self._discard(path, f"belongs to another key ({stored_key[:12]}...)")
+        if _checksum(arrays) != stored_sum:
+            return self._discard(path, "checksum mismatch (data changed on disk)")
+        for name, shape in (expected_shapes or {}).items():
+            if name not in arrays or arrays[name].shape != tuple(shape):
+                got = arrays[name].shape if name in arrays else "missing"
+                return self._discard(path, f"array {name!r} has shape {got}, expected {shape}")
+        return arrays
+
+    def save(self, key: str, arrays: dict[str, np.ndarray]) -> Path:
+        """Write ``arrays`` under ``key`` atomically; returns the final path."""
+        path = self.path(key)
+        payload = dict(arrays)
+        payload["__key__"] = np.array(key)
+        payload["__checksum__"] = np.array(_checksum(arrays))
+        handle = tempfile.NamedTemporaryFile(
+            dir=self.directory, prefix=f".{key[:16]}.", suffix=".tmp", delete=False
+        )
+        try:
+            with handle:
+                np.savez(handle, **payload)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(handle.name, path)
+        except BaseException:
+            Path(handle.name).unlink(missing_ok=True)
+            raise
+        return path
+
+    def _discard(self, path: Path, reason: str):
+        self.warn(f"cache file {path.name} discarded: {reason}; it will be recomputed")
+        path.unlink(missing_ok=True)
+        return None

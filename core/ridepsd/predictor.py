@@ -1,0 +1,475 @@
+"""Speed-indexed predictor: precompute once per grid speed, answer (speed, spectrum) fast.
+
+For every grid speed the moving-vehicle solver's **unit-spectrum responses** (output PSD
+per unit input PSD at 17 instants of the sleeper period, all channels) are computed on a
+speed-specific frequency grid (the fixed output grid plus the sleeper-passing multiples
+and the 1 m spectrum switch of that speed), over a band widened by the largest ratio
+between neighbouring grid speeds. They are cached on disk (:mod:`ridepsd.cache`). A
+track class or spectrum then only multiplies them (eq. 59).
+
+**Between grid speeds** the query interpolates at fixed *wavenumber* (f / v): the
+wheelbase filtering (time lags t_i = d_i / v) and the sleeper-passing harmonics (at
+multiples of 1/l in wavenumber) are exact there, only the vehicle and track resonances
+(fixed in f) move. With cubic Lagrange weights c_n over the 4 grid speeds around v,
+
+    gain_v(f) = sum_n c_n gain_n(f v_n / v)
+
+and, because S_t(f; v) df = S_s(2 pi f / v) 2 pi df / v is invariant under that mapping,
+the variance over the band [f1, f2] is exactly the same blend of each neighbour's
+variance over its mapped band [f1 v_n / v, f2 v_n / v] (linear interpolation left
+wheel-force errors of 1.8 % at mid-grid with 5 km/h steps; the cubic one is measured in
+the tests). At a grid speed the result is
+that speed's exact one. **Outside the grid** the query raises ValueError (no silent
+extrapolation); everywhere the same rule applies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .cache import ResponseCache, cache_key, default_cache_dir
+from .channels import CHANNELS
+from .grids import P2_BAND_HZ, P2_BAND_STEP_HZ, frequency_grid
+from .params import ModelParameters, default_parameters
+from .pem import DEFAULT_SAMPLES, DEFAULT_STEPS_PER_CYCLE, SOLVERS
+from .progress import ProgressBar
+from .result import ChannelSpectrum, SpectralResult
+from .spectra import TrackSpectrum, spectrum_by_name
+
+__all__ = ["Predictor", "PredictorConfig", "default_jobs", "exact_result", "speed_grid_kmh"]
+
+
+def speed_grid_kmh(text: str) -> tuple[float, ...]:
+    """Speeds from ``'start:stop:step'`` (km/h, stop included) or ``'80,160,250'``."""
+    try:
+        if ":" in text:
+            start, stop, step = (float(x) for x in text.split(":"))
+            if step <= 0 or stop < start:
+                raise ValueError
+            count = round((stop - start) / step) + 1
+            return tuple(float(start + i * step) for i in range(count))
+        return tuple(sorted(float(x) for x in text.split(",")))
+    except ValueError:
+        raise ValueError(
+            f"speed grid {text!r}: expected 'start:stop:step' or 'v1,v2,...' in km/h"
+        ) from None
+
+
+@dataclass(frozen=True)
+class PredictorConfig:
+    """Everything that defines the precomputed responses (and so the cache key).
+
+    Speeds in km/h (at the edge, like the CLI); band in Hz.
+    """
+
+    speeds_kmh: tuple[float, ...] = speed_grid_kmh("20:400:5")
+    f_min_hz: float = 0.5
+    f_max_hz: float = 2000.0
+    n_log: int = 1200
+    m: int = 20
+    solver: str = "period"
+    steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE
+    harmonics: int = 4
+    n_samples: int = DEFAULT_SAMPLES
+    channels: tuple[str, ...] = tuple(CHANNELS)
+
+    def __post_init__(self):
+        speeds = np.asarray(self.speeds_kmh, dtype=float)
+        if speeds.size < 1 or np.any(~(speeds > 0)) or np.any(np.diff(speeds) <= 0):
+            raise ValueError(f"speeds_kmh {self.speeds_kmh}: need increasing speeds > 0")
+        if not 0 < self.f_min_hz < self.f_max_hz:
+            raise ValueError(f"band ({self.f_min_hz}, {self.f_max_hz}) Hz: need 0 < f_min < f_max")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver = {self.solver!r}; allowed: {', '.join(SOLVERS)}")
+        unknown = set(self.channels) - set(CHANNELS)
+        if unknown:
+            raise ValueError(f"unknown channels {sorted(unknown)}; allowed: {', '.join(CHANNELS)}")
+
+    @property
+    def widening(self) -> float:
+        """Factor by which each speed's band is widened (largest neighbour speed ratio)."""
+        speeds = np.asarray(self.speeds_kmh)
+        return float(np.max(speeds[1:] / speeds[:-1])) if speeds.size > 1 else 1.0
+
+
+def _output_grid(config: PredictorConfig) -> np.ndarray:
+    """The fixed output frequency grid (Hz): log points plus the P2 band."""
+    log = np.geomspace(config.f_min_hz, config.f_max_hz, config.n_log)
+    lo, hi = P2_BAND_HZ
+    band = np.arange(lo, hi + 0.5 * P2_BAND_STEP_HZ, P2_BAND_STEP_HZ)
+    band = band[(band >= config.f_min_hz) & (band <= config.f_max_hz)]
+    return np.unique(np.concatenate([log, band]))
+
+
+def _speed_grid(params: ModelParameters, config: PredictorConfig, speed_mps: float):
+    """Frequencies (Hz) computed at one grid speed: the widened band, accurate points."""
+    widen = config.widening
+    lo, hi = config.f_min_hz / widen, config.f_max_hz * widen
+    output = _output_grid(config)
+    grid = frequency_grid(
+        lo,
+        hi,
+        config.n_log,
+        speed_mps=speed_mps,
+        sleeper_spacing_m=params.track.sleeper_spacing_m,
+        discontinuities_hz=(speed_mps / 1.0,),  # the 1 m switch of the combined spectra
+    )
+    return np.unique(np.concatenate([grid, output]))
+
+
+def _compute(params: ModelParameters, config: PredictorConfig, speed_mps: float):
+    """(frequencies, gain (K+1, n_channels, n_freq)) at one grid speed."""
+    frequencies = _speed_grid(params, config, speed_mps)
+    result_gain = _unit_gain(params, config, speed_mps, frequencies)
+    return frequencies, result_gain
+
+
+def _unit_gain(params, config, speed_mps, frequencies):
+    if config.solver == "harmonic":
+        from .harmonic import harmonic_model, harmonic_unit_spectrum_response
+
+        model = harmonic_model(params, speed_mps, m=config.m, harmonics=config.harmonics)
+        response = harmonic_unit_spectrum_response(
+            model, frequencies, config.channels, config.n_samples
+        )
+    else:
+        from .pem import moving_period_matrices, unit_spectrum_response
+
+        matrices = moving_period_matrices(
+            params,
+            speed_mps,
+            float(frequencies.max()),
+            m=config.m,
+            steps_per_cycle=config.steps_per_cycle,
+            n_samples=config.n_samples,
+            channels=config.channels,
+        )
+        response = unit_spectrum_response(matrices, frequencies)
+    return response.gain
+
+
+def _key(params: ModelParameters, config: PredictorConfig, speed_kmh: float) -> str:
+    fields = dataclasses.asdict(config)
+    fields.pop("speeds_kmh")
+    fields["widening"] = config.widening  # depends on the whole speed grid
+    return cache_key(
+        {"params": dataclasses.asdict(params), "config": fields, "speed_kmh": speed_kmh}
+    )
+
+
+def _worker(args):
+    params, config, speed_kmh, directory = args
+    frequencies, gain = _compute(params, config, speed_kmh / 3.6)
+    ResponseCache(directory).save(
+        _key(params, config, speed_kmh), {"frequencies_hz": frequencies, "gain": gain}
+    )
+    return speed_kmh
+
+
+def _band_weights(frequencies: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Weights w with w @ y = integral over [lo, hi] of the piecewise-linear y(f)."""
+    f0, f1 = frequencies[:-1], frequencies[1:]
+    h = f1 - f0
+    x0 = np.clip(lo, f0, f1)
+    x1 = np.clip(hi, f0, f1)
+    t0, t1 = (x0 - f0) / h, (x1 - f0) / h
+    right = h * 0.5 * (t1**2 - t0**2)
+    left = h * (t1 - t0) - right
+    weights = np.zeros_like(frequencies)
+    weights[:-1] += left
+    weights[1:] += right
+    return weights
+
+
+@dataclass
+class _SpeedData:
+    speed_mps: float
+    frequencies_hz: np.ndarray
+    gain: np.ndarray
+    log_frequencies: np.ndarray = field(init=False)
+    gain_rows: np.ndarray = field(init=False)  # (K+1) * n_channels rows, for one gemv
+
+    def __post_init__(self):
+        self.log_frequencies = np.log(self.frequencies_hz)
+        self.gain_rows = np.ascontiguousarray(self.gain.reshape(-1, self.frequencies_hz.size))
+
+
+class Predictor:
+    """Precomputed moving-vehicle responses over a speed grid.
+
+    Parameters
+    ----------
+    params : ModelParameters, optional
+        Vehicle and track (default: the paper's).
+    config : PredictorConfig, optional
+    cache_dir : path, optional
+        Default :func:`ridepsd.cache.default_cache_dir`.
+    warn : callable(str), optional
+        Receives messages about discarded cache files.
+
+    Call :meth:`prepare` (computes missing speeds, loads the rest) before :meth:`query`.
+    """
+
+    def __init__(self, params=None, config=None, cache_dir=None, warn=None):
+        self.params = params or default_parameters()
+        self.config = config or PredictorConfig()
+        self.cache = ResponseCache(cache_dir or default_cache_dir(), warn=warn)
+        self.frequencies_hz = _output_grid(self.config)
+        self._log_output = np.log(self.frequencies_hz)
+        self._speeds_mps = np.asarray(self.config.speeds_kmh) / 3.6
+        self._data: dict[int, _SpeedData] = {}
+        self._spectrum_cache: dict = {}
+        self.timings_s: dict[str, float] = {}
+
+    @property
+    def speeds_mps(self) -> np.ndarray:
+        """Grid speeds, m/s."""
+        return self._speeds_mps
+
+    @property
+    def ready(self) -> bool:
+        """True when every grid speed is loaded."""
+        return len(self._data) == self._speeds_mps.size
+
+    def missing_speeds_kmh(self) -> list[float]:
+        """Grid speeds whose cache file is absent or invalid (invalid ones are removed)."""
+        missing = []
+        for index, kmh in enumerate(self.config.speeds_kmh):
+            if index not in self._data and not self._load(index):
+                missing.append(kmh)
+        return missing
+
+    def prepare(self, jobs: int = 1, show_progress: bool = False, progress=None) -> Predictor:
+        """Load every cached speed and compute (in ``jobs`` processes) the missing ones.
+
+        Finished speeds are written to the cache one by one, so an interrupted run
+        resumes where it stopped. ``progress(done, total)`` is called after each speed.
+        """
+        start = time.perf_counter()
+        missing = self.missing_speeds_kmh()
+        self.timings_s["load_s"] = time.perf_counter() - start
+        total = len(missing)
+        bar = ProgressBar(total, "precompute", "speeds", enabled=show_progress and total > 0)
+        tasks = [(self.params, self.config, kmh, self.cache.directory) for kmh in missing]
+        done = 0
+        start = time.perf_counter()
+        if jobs <= 1 or total <= 1:
+            results = (_worker(t) for t in tasks)
+            pool = None
+        else:
+            pool = ProcessPoolExecutor(max_workers=jobs)
+            results = (f.result() for f in as_completed([pool.submit(_worker, t) for t in tasks]))
+        try:
+            for kmh in results:
+                index = self.config.speeds_kmh.index(kmh)
+                if not self._load(index):
+                    raise RuntimeError(f"speed {kmh} km/h: the file just written did not verify")
+                done += 1
+                bar.update(done)
+                if progress is not None:
+                    progress(done, total)
+        finally:
+            if pool is not None:
+                pool.shutdown(cancel_futures=True)
+        bar.close()
+        self.timings_s["compute_s"] = time.perf_counter() - start
+        return self
+
+    def _load(self, index: int) -> bool:
+        kmh = self.config.speeds_kmh[index]
+        arrays = self.cache.load(_key(self.params, self.config, kmh))
+        if arrays is None:
+            return False
+        n_k, n_c = self.config.n_samples + 1, len(self.config.channels)
+        gain, frequencies = arrays.get("gain"), arrays.get("frequencies_hz")
+        if (
+            gain is None
+            or frequencies is None
+            or gain.shape[:2] != (n_k, n_c)
+            or (gain.shape[2] != frequencies.size)
+        ):
+            self.cache._discard(
+                self.cache.path(_key(self.params, self.config, kmh)),
+                "arrays do not match the configuration",
+            )
+            return False
+        self._data[index] = _SpeedData(kmh / 3.6, frequencies, gain)
+        return True
+
+    def query(self, speed_mps: float, spectrum: int | str | TrackSpectrum) -> SpectralResult:
+        """PSDs (t = 0, on :attr:`frequencies_hz`) and stds of every channel.
+
+        ``spectrum``: an FRA class 1-6 (the paper's combined spectrum ``fraN``), a name of
+        :func:`ridepsd.spectra.spectrum_names`, or a TrackSpectrum. Raises ValueError for a
+        speed outside the grid or an unknown spectrum, RuntimeError if not prepared.
+        """
+        if not self.ready:
+            raise RuntimeError("predictor not prepared: call prepare() first")
+        track = _spectrum(spectrum)
+        speeds = self._speeds_mps
+        if not (np.isfinite(speed_mps) and speeds[0] <= speed_mps <= speeds[-1]):
+            raise ValueError(
+                f"speed {speed_mps!r} m/s is outside the precomputed grid "
+                f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s ({self.config.speeds_kmh[0]:g}-"
+                f"{self.config.speeds_kmh[-1]:g} km/h)"
+            )
+        return _combine(
+            [(self._data[i], w) for i, w in _lagrange_weights(speeds, speed_mps)],
+            speed_mps,
+            track,
+            self.config,
+            self.frequencies_hz,
+            self._log_output,
+            self._spectrum_cache,
+        )
+
+
+def _lagrange_weights(speeds: np.ndarray, speed: float) -> list[tuple[int, float]]:
+    """Cubic Lagrange weights over the 4 grid speeds around ``speed`` (fewer near the
+    ends of the grid; a single weight 1 at a grid speed)."""
+    hit = np.flatnonzero(np.isclose(speeds, speed, rtol=1e-12, atol=0.0))
+    if hit.size:
+        return [(int(hit[0]), 1.0)]
+    upper = int(np.searchsorted(speeds, speed))
+    indices = [i for i in range(upper - 2, upper + 2) if 0 <= i < speeds.size]
+    weights = []
+    for i in indices:
+        others = [speeds[j] for j in indices if j != i]
+        weights.append((i, float(np.prod([(speed - o) / (speeds[i] - o) for o in others]))))
+    return weights
+
+
+def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectrum_cache):
+    """The result at ``speed_mps`` from weighted grid speeds (see the module docstring).
+
+    ``blend``: (grid-speed data, cubic weight). The variances use all of them; the PSD
+    curve (for display) blends the two bracketing speeds linearly.
+    """
+    variance = 0.0
+    for data, weight in blend:
+        ratio = data.speed_mps / speed_mps
+        key = (track.name, data.speed_mps)
+        if key not in spectrum_cache:
+            spectrum_cache[key] = _SpectrumParts(data, track, config)
+        variance = variance + weight * spectrum_cache[key].variance(ratio)
+    variance = variance.reshape(config.n_samples + 1, len(config.channels))
+    gain_t0 = 0.0
+    for data, weight in _bracketing(blend, speed_mps):
+        gain_t0 = gain_t0 + weight * _interpolate_rows(
+            data.log_frequencies, data.gain[0], log_output + np.log(data.speed_mps / speed_mps)
+        )
+    input_psd = track.temporal_psd_per_hz(frequencies_hz, speed_mps)
+    # cubic weights can undershoot in a steep valley of a PSD: a PSD is never negative
+    psd = np.maximum(gain_t0, 0.0) * input_psd
+    variance = np.maximum(variance, 0.0)
+    trapezoid = np.ones(variance.shape[0])
+    trapezoid[[0, -1]] = 0.5
+    trapezoid /= trapezoid.sum()
+    channels = {}
+    for c, name in enumerate(config.channels):
+        var = variance[:, c]
+        channels[name] = ChannelSpectrum(
+            name=name,
+            unit=CHANNELS[name].unit,
+            psd_per_hz=psd[c],
+            std=float(np.sqrt(var[0])),
+            period_std={
+                "mean": float(np.sqrt(trapezoid @ var)),
+                "min": float(np.sqrt(var.min())),
+                "max": float(np.sqrt(var.max())),
+            },
+        )
+    return SpectralResult(
+        model="moving",
+        speed_mps=float(speed_mps),
+        spectrum=track.name,
+        frequencies_hz=frequencies_hz,
+        input_psd_per_hz=input_psd,
+        channels=channels,
+        settings={
+            "solver": config.solver,
+            "interpolated": len(blend) > 1,
+            "grid_speeds_kmh": [round(data.speed_mps * 3.6, 9) for data, _ in blend],
+        },
+    )
+
+
+class _SpectrumParts:
+    """Variance pieces of one grid speed and one spectrum, so that a query only adds the
+    two thin edge strips of its mapped band [f1 rho, f2 rho] (rho = v_n / v) to a
+    precomputed interior integral over [f1 w, f2 / w] (w: the band widening)."""
+
+    def __init__(self, data: _SpeedData, track: TrackSpectrum, config: PredictorConfig):
+        f = data.frequencies_hz
+        widen = config.widening
+        self.inner = (config.f_min_hz * widen, config.f_max_hz / widen)
+        self.config = config
+        psd = track.temporal_psd_per_hz(f, data.speed_mps)
+        interior = _band_weights(f, *self.inner) * psd
+        self.interior = data.gain_rows @ interior
+        self.strips = []
+        for lo, hi in (
+            (config.f_min_hz / widen, self.inner[0]),
+            (self.inner[1], config.f_max_hz * widen),
+        ):
+            first = max(int(np.searchsorted(f, lo)) - 1, 0)
+            last = min(int(np.searchsorted(f, hi)) + 1, f.size)
+            self.strips.append((f[first:last], data.gain_rows[:, first:last] * psd[first:last]))
+
+    def variance(self, ratio: float) -> np.ndarray:
+        """Variance over [f_min ratio, f_max ratio] of every (instant, channel) row."""
+        low_f, low_y = self.strips[0]
+        high_f, high_y = self.strips[1]
+        low = low_y @ _band_weights(low_f, self.config.f_min_hz * ratio, self.inner[0])
+        high = high_y @ _band_weights(high_f, self.inner[1], self.config.f_max_hz * ratio)
+        return self.interior + low + high
+
+
+def _bracketing(blend, speed_mps):
+    """The one or two grid speeds around ``speed_mps`` with linear weights."""
+    if len(blend) == 1:
+        return blend
+    below = max((d for d, _ in blend if d.speed_mps < speed_mps), key=lambda d: d.speed_mps)
+    above = min((d for d, _ in blend if d.speed_mps > speed_mps), key=lambda d: d.speed_mps)
+    lam = (speed_mps - below.speed_mps) / (above.speed_mps - below.speed_mps)
+    return [(below, 1.0 - lam), (above, lam)]
+
+
+def _interpolate_rows(log_x: np.ndarray, rows: np.ndarray, log_at: np.ndarray) -> np.ndarray:
+    """Linear interpolation in log f of every row of ``rows`` at ``log_at`` (clamped)."""
+    index = np.clip(np.searchsorted(log_x, log_at), 1, log_x.size - 1)
+    x0, x1 = log_x[index - 1], log_x[index]
+    t = np.clip((log_at - x0) / (x1 - x0), 0.0, 1.0)
+    return rows[:, index - 1] * (1.0 - t) + rows[:, index] * t
+
+
+def _spectrum(spectrum) -> TrackSpectrum:
+    if isinstance(spectrum, TrackSpectrum):
+        return spectrum
+    if isinstance(spectrum, int | np.integer) and not isinstance(spectrum, bool):
+        if not 1 <= spectrum <= 6:
+            raise ValueError(f"track class {spectrum!r}: FRA classes are 1..6")
+        return spectrum_by_name(f"fra{int(spectrum)}")
+    return spectrum_by_name(str(spectrum))
+
+
+def default_jobs() -> int:
+    """Worker processes for precomputation: the machine's cores."""
+    return os.cpu_count() or 1
+
+
+def exact_result(params, config: PredictorConfig, speed_mps: float, spectrum) -> SpectralResult:
+    """The solver's result at ``speed_mps`` computed directly (no speed grid), on the same
+    kind of frequency grid and band as a grid speed: the reference for interpolation."""
+    frequencies = _speed_grid(params, config, speed_mps)
+    data = _SpeedData(speed_mps, frequencies, _unit_gain(params, config, speed_mps, frequencies))
+    output = _output_grid(config)
+    return _combine(
+        [(data, 1.0)], speed_mps, _spectrum(spectrum), config, output, np.log(output), {}
+    )
