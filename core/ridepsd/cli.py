@@ -76,6 +76,28 @@ def _build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--m", type=int, default=20, help="propagation constants (default 20)")
     compare.add_argument("--plot", metavar="FILE", default="compare.png", help="PNG to write")
 
+    for name, text in (
+        ("precompute", "fill the predictor cache over a speed grid (parallel, resumable)"),
+        ("sweep", "figs. 7-9 and std against speed per channel, from the predictor"),
+    ):
+        sub = commands.add_parser(name, help=text)
+        sub.add_argument(
+            "--speeds",
+            default="20:400:5",
+            help="km/h, 'start:stop:step' or 'v1,v2,...' (default 20:400:5)",
+        )
+        sub.add_argument("--solver", choices=["period", "harmonic"], default="period")
+        sub.add_argument(
+            "--jobs",
+            type=int,
+            default=os.cpu_count() or 1,
+            help="parallel processes (default: all cores)",
+        )
+        sub.add_argument("--cache-dir", help="cache folder (default: the user's cache dir)")
+        sub.add_argument("--params", help="parameter file (TOML); default: the paper's")
+        if name == "sweep":
+            sub.add_argument("--out-dir", default="out/sweep", help="where the PNGs go")
+
     validate = commands.add_parser("validate", help="compare with the paper's published numbers")
     validate.add_argument(
         "case",
@@ -177,6 +199,43 @@ def _compare(args) -> int:
     return 0
 
 
+def _predictor(args):
+    from .predictor import Predictor, PredictorConfig, speed_grid_kmh
+
+    config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
+    predictor = Predictor(
+        _parameters(args.params),
+        config,
+        cache_dir=args.cache_dir,
+        warn=lambda message: print(f"ridepsd: warning: {message}", file=sys.stderr),
+    )
+    missing = len(predictor.missing_speeds_kmh())
+    print(
+        f"{len(config.speeds_kmh)} speeds ({args.speeds} km/h), solver {args.solver}, cache "
+        f"{predictor.cache.directory}: {len(config.speeds_kmh) - missing} cached, "
+        f"{missing} to compute on {args.jobs} processes"
+    )
+    predictor.prepare(jobs=args.jobs, show_progress=True)
+    print(
+        f"ready: load {predictor.timings_s['load_s']:.2f} s, "
+        f"compute {predictor.timings_s['compute_s']:.1f} s"
+    )
+    return predictor
+
+
+def _precompute(args) -> int:
+    _predictor(args)
+    return 0
+
+
+def _sweep(args) -> int:
+    from .sweep import sweep_figures
+
+    for path in sweep_figures(_predictor(args), args.out_dir):
+        print(f"wrote {path}")
+    return 0
+
+
 def _validate(args) -> int:
     from .paper import compare_fixed_model, compare_moving_model, format_rows
 
@@ -214,7 +273,13 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ridepsd`` console script; returns the exit code."""
     args = _build_parser().parse_args(argv)
     try:
-        handler = {"predict": _predict, "compare": _compare, "validate": _validate}
+        handler = {
+            "predict": _predict,
+            "compare": _compare,
+            "validate": _validate,
+            "precompute": _precompute,
+            "sweep": _sweep,
+        }
         return handler[args.command](args)
     except (ParameterError, ValueError) as error:
         print(f"ridepsd: error: {error}", file=sys.stderr)

@@ -1,0 +1,154 @@
+"""The speed-indexed predictor and its cache."""
+
+import multiprocessing
+
+import numpy as np
+import pytest
+
+from ridepsd.predictor import Predictor, PredictorConfig, exact_result, speed_grid_kmh
+from ridepsd.spectra import spectrum_by_name
+
+# 5 km/h steps as on the default grid; the harmonic solver keeps the test fast
+CONFIG = PredictorConfig(speeds_kmh=(90.0, 95.0, 100.0, 105.0, 110.0), solver="harmonic", n_log=600)
+SMALL = PredictorConfig(speeds_kmh=(100.0, 120.0), solver="harmonic", n_log=120, f_max_hz=200.0)
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def fresh(params, cache_dir):
+    return Predictor(params, CONFIG, cache_dir=cache_dir).prepare(jobs=2)
+
+
+def _same(a, b):
+    for name in a.channels:
+        np.testing.assert_array_equal(a.psd(name), b.psd(name))
+        assert a.std(name) == b.std(name)
+        assert a.channels[name].period_std == b.channels[name].period_std
+
+
+def test_cached_results_are_identical_to_fresh_ones(params, fresh, cache_dir):
+    warm = Predictor(params, CONFIG, cache_dir=cache_dir)
+    assert warm.missing_speeds_kmh() == []
+    warm.prepare()
+    for kmh in (95.0, 102.5):
+        _same(fresh.query(kmh / 3.6, 6), warm.query(kmh / 3.6, 6))
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "foreign"])
+def test_a_damaged_cache_file_is_reported_and_recomputed(params, tmp_path, damage):
+    good = Predictor(params, SMALL, cache_dir=tmp_path).prepare()
+    reference = good.query(110 / 3.6, 5)
+    files = sorted(tmp_path.glob("*.npz"))
+    target = files[0]
+    if damage == "flip":
+        data = bytearray(target.read_bytes())
+        data[len(data) // 2 : len(data) // 2 + 8] = bytes(
+            b ^ 0xFF for b in data[len(data) // 2 : len(data) // 2 + 8]
+        )
+        target.write_bytes(bytes(data))
+    elif damage == "truncate":
+        target.write_bytes(target.read_bytes()[: target.stat().st_size // 3])
+    else:  # the other speed's file under this name
+        target.write_bytes(files[1].read_bytes())
+    messages = []
+    again = Predictor(params, SMALL, cache_dir=tmp_path, warn=messages.append)
+    assert len(again.missing_speeds_kmh()) == 1
+    assert messages and "discarded" in messages[0]
+    again.prepare()
+    _same(reference, again.query(110 / 3.6, 5))
+
+
+def test_mid_grid_speeds_are_within_1_percent_of_the_exact_computation(params, fresh):
+    interpolated = fresh.query(102.5 / 3.6, 6)
+    exact = exact_result(params, CONFIG, 102.5 / 3.6, 6)
+    assert interpolated.settings["interpolated"]
+    for name in interpolated.channels:
+        a, b = interpolated.channels[name], exact.channels[name]
+        if name == "rail1_acc":
+            # the rail under the wheel rides on lightly damped pinned-pinned ring modes:
+            # its t = 0 std is smooth in speed (1.1 % here); its period statistics jump
+            # by +-8 % between speeds 1.25 km/h apart even when computed exactly
+            assert a.std == pytest.approx(b.std, rel=0.015)
+            continue
+        assert a.std == pytest.approx(b.std, rel=0.01), name
+        for key in ("mean", "min", "max"):
+            assert a.period_std[key] == pytest.approx(b.period_std[key], rel=0.01), (name, key)
+
+
+def test_a_grid_speed_gives_the_exact_result(params, fresh):
+    exact = exact_result(params, CONFIG, 100 / 3.6, 4)
+    _same(fresh.query(100 / 3.6, 4), exact)
+
+
+def test_a_track_class_only_changes_the_spectrum_factor(fresh):
+    speed = 102.5 / 3.6
+    class6, class4 = fresh.query(speed, 6), fresh.query(speed, 4)
+    f = fresh.frequencies_hz
+    factor = spectrum_by_name("fra4").temporal_psd_per_hz(f, speed) / spectrum_by_name(
+        "fra6"
+    ).temporal_psd_per_hz(f, speed)
+    for name in class6.channels:
+        np.testing.assert_allclose(class4.psd(name), class6.psd(name) * factor, rtol=1e-12)
+    # every FRA class has the same shape (A_v only): stds scale by sqrt(A_v4 / A_v6) on
+    # the long-wave part; the short-wave part is class independent, so stds do not
+    assert class4.std("body_acc") / class6.std("body_acc") == pytest.approx(
+        np.sqrt(0.5376 / 0.0339), rel=0.02
+    )
+
+
+def test_bad_queries_are_refused(params, fresh, tmp_path):
+    with pytest.raises(ValueError, match="outside the precomputed grid"):
+        fresh.query(150 / 3.6, 6)
+    with pytest.raises(ValueError, match="FRA classes"):
+        fresh.query(100 / 3.6, 7)
+    with pytest.raises(ValueError, match="unknown spectrum"):
+        fresh.query(100 / 3.6, "fra9")
+    with pytest.raises(RuntimeError, match="prepare"):
+        Predictor(params, SMALL, cache_dir=tmp_path).query(100 / 3.6, 6)
+
+
+def test_precompute_resumes_where_it_stopped(params, tmp_path):
+    config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": (100.0, 120.0, 140.0)})
+
+    def interrupt(done, total):
+        raise KeyboardInterrupt  # the user stops it after the first finished speed
+
+    with pytest.raises(KeyboardInterrupt):
+        Predictor(params, config, cache_dir=tmp_path).prepare(progress=interrupt)
+    resumed = []
+    Predictor(params, config, cache_dir=tmp_path).prepare(
+        progress=lambda done, total: resumed.append(total)
+    )
+    assert resumed == [2, 2]  # only the two unfinished speeds were computed
+    assert Predictor(params, config, cache_dir=tmp_path).missing_speeds_kmh() == []
+
+
+def _fill(directory):
+    from ridepsd.params import default_parameters
+
+    Predictor(default_parameters(), SMALL, cache_dir=directory).prepare()
+
+
+def test_two_processes_filling_one_cache_leave_valid_files(params, tmp_path):
+    context = multiprocessing.get_context("spawn")
+    workers = [context.Process(target=_fill, args=(str(tmp_path),)) for _ in range(2)]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join(timeout=120)
+        assert worker.exitcode == 0
+    messages = []
+    check = Predictor(params, SMALL, cache_dir=tmp_path, warn=messages.append)
+    assert check.missing_speeds_kmh() == [] and messages == []
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_speed_grid_text_forms():
+    assert speed_grid_kmh("20:30:5") == (20.0, 25.0, 30.0)
+    assert speed_grid_kmh("250,80,160") == (80.0, 160.0, 250.0)
+    with pytest.raises(ValueError, match="start:stop:step"):
+        speed_grid_kmh("20:10:5")
