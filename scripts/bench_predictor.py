@@ -48,17 +48,22 @@ def main():
         t = time.perf_counter()
         warm.query(float(v), int(c))
         times.append(time.perf_counter() - t)
-    print(json.dumps({
-        "solver": args.solver,
-        "speeds": len(config.speeds_kmh),
-        "output_frequencies": int(warm.frequencies_hz.size),
-        "channels": len(config.channels),
-        "jobs": args.jobs,
-        "cold_start_s": cold,
-        "warm_start_s": warm_s,
-        "query_median_ms": 1e3 * statistics.median(times),
-        "query_p95_ms": 1e3 * float(np.percentile(times, 95)),
-    }, indent=1))
+    print(
+        json.dumps(
+            {
+                "solver": args.solver,
+                "speeds": len(config.speeds_kmh),
+                "output_frequencies": int(warm.frequencies_hz.size),
+                "channels": len(config.channels),
+                "jobs": args.jobs,
+                "cold_start_s": cold,
+                "warm_start_s": warm_s,
+                "query_median_ms": 1e3 * statistics.median(times),
+                "query_p95_ms": 1e3 * float(np.percentile(times, 95)),
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

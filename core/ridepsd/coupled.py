@@ -41,9 +41,7 @@ from .geometry import wheel_positions
 from .params import ModelParameters
 from .track import RealRingBasis, real_ring_basis
 from .vehicle import (
-    BODY_BOUNCE,
-    BODY_PITCH,
-    BOGIE_BOUNCE,
+    ACCELERATION_CHANNEL_DOFS,
     N_VEHICLE_DOF,
     WHEEL_DOFS,
     vehicle_matrices,
@@ -52,13 +50,6 @@ from .vehicle import (
 __all__ = ["RING_LAYOUTS", "BlockOperator", "CoupledSystem", "coupled_system"]
 
 RING_LAYOUTS = ("per_bogie", "per_wheel")
-_VEHICLE_ACC_DOFS = {
-    "body_acc": BODY_BOUNCE,
-    "body_pitch_acc": BODY_PITCH,
-    "bogie1_acc": BOGIE_BOUNCE[0],
-    "bogie2_acc": BOGIE_BOUNCE[1],
-    "wheel1_acc": WHEEL_DOFS[0],
-}
 _SLEEPER_LOCAL, _BALLAST_LOCAL = 2, 3
 
 
@@ -210,8 +201,8 @@ class CoupledSystem:
 
     def _acceleration_row(self, name: str, k: int) -> np.ndarray:
         rho = np.zeros(self.n_dof)
-        if name in _VEHICLE_ACC_DOFS:
-            rho[_VEHICLE_ACC_DOFS[name]] = 1.0
+        if name in ACCELERATION_CHANNEL_DOFS:
+            rho[ACCELERATION_CHANNEL_DOFS[name]] = 1.0
             return rho
         tau = k / self.steps
         for r in self.observed_rings[0]:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .channels import CHANNELS
 from .geometry import wheel_positions
-from .grids import frequency_grid, integrate_psd
+from .grids import integrate_psd, spectrum_grid
 from .params import ModelParameters
 from .result import ChannelSpectrum, SpectralResult
 from .spectra import TrackSpectrum
@@ -132,11 +132,7 @@ def predict_fixed(
     with the spectrum's switch frequency; the standard deviations integrate over it.
     """
     if frequencies_hz is None:
-        frequencies_hz = frequency_grid(
-            speed_mps=speed_mps,
-            sleeper_spacing_m=params.track.sleeper_spacing_m,
-            discontinuities_hz=spectrum.switch_frequencies_hz(speed_mps),
-        )
+        frequencies_hz = spectrum_grid(speed_mps, params.track.sleeper_spacing_m, spectrum)
     frequencies_hz = np.asarray(frequencies_hz, dtype=float)
     transfer = fixed_transfer_functions(params, speed_mps, frequencies_hz, m=m)
     names = channels if channels is not None else list(CHANNELS)

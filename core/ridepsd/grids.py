@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["frequency_grid", "integrate_psd"]
+__all__ = ["frequency_grid", "integrate_psd", "spectrum_grid"]
 
 P2_BAND_HZ = (40.0, 70.0)
 P2_BAND_STEP_HZ = 0.05
@@ -60,3 +60,12 @@ def frequency_grid(
 def integrate_psd(psd_per_hz: np.ndarray, frequencies_hz: np.ndarray) -> np.ndarray:
     """Variance = trapezoidal integral of a one-sided per-Hz PSD over the last axis."""
     return np.trapezoid(psd_per_hz, frequencies_hz, axis=-1)
+
+
+def spectrum_grid(speed_mps: float, sleeper_spacing_m: float, spectrum) -> np.ndarray:
+    """The default 0.5-2000 Hz grid for a speed and a spectrum (with its discontinuities)."""
+    return frequency_grid(
+        speed_mps=speed_mps,
+        sleeper_spacing_m=sleeper_spacing_m,
+        discontinuities_hz=spectrum.switch_frequencies_hz(speed_mps),
+    )

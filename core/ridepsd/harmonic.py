@@ -60,7 +60,11 @@ from .geometry import wheel_positions
 from .params import ModelParameters
 from .pem import UnitSpectrumResponse
 from .track import BALLAST_DOF, CELL_DOF, SLEEPER_DOF, cell_matrices, hermite_shape_functions
-from .vehicle import BODY_BOUNCE, BODY_PITCH, BOGIE_BOUNCE, WHEEL_DOFS, vehicle_matrices
+from .vehicle import (
+    ACCELERATION_CHANNEL_DOFS,
+    WHEEL_DOFS,
+    vehicle_matrices,
+)
 
 __all__ = [
     "HarmonicModel",
@@ -73,13 +77,6 @@ __all__ = [
 
 DEFAULT_HARMONICS = 4
 _GAUSS_POINTS = 64
-_VEHICLE_ACC = {
-    "body_acc": BODY_BOUNCE,
-    "body_pitch_acc": BODY_PITCH,
-    "bogie1_acc": BOGIE_BOUNCE[0],
-    "bogie2_acc": BOGIE_BOUNCE[1],
-    "wheel1_acc": WHEEL_DOFS[0],
-}
 _BOGIES = ((0, 1), (2, 3))
 
 
@@ -373,8 +370,10 @@ def _responses(model, w, channels, n_samples):
 
     out = np.empty((n_samples + 1, len(channels), nf), dtype=complex)
     for row, name in enumerate(channels):
-        if name in _VEHICLE_ACC:
-            values = np.einsum("fh,fkh->fk", vehicle_acc[:, :, _VEHICLE_ACC[name]], harmonic_phase)
+        if name in ACCELERATION_CHANNEL_DOFS:
+            values = np.einsum(
+                "fh,fkh->fk", vehicle_acc[:, :, ACCELERATION_CHANNEL_DOFS[name]], harmonic_phase
+            )
         elif name.endswith("_force"):
             i = int(name[len("wheel")]) - 1
             values = np.einsum("fh,fkh->fk", forces[:, i, :], harmonic_phase)

@@ -35,23 +35,13 @@ from .profiles import profile_sample
 from .spectra import TrackSpectrum
 from .track import cell_matrices, hermite_shape_functions
 from .vehicle import (
-    BODY_BOUNCE,
-    BODY_PITCH,
-    BOGIE_BOUNCE,
+    ACCELERATION_CHANNEL_DOFS,
     N_VEHICLE_DOF,
     WHEEL_DOFS,
     vehicle_matrices,
 )
 
 __all__ = ["MonteCarloRun", "TrackRun", "monte_carlo_samples", "track_run"]
-
-_VEHICLE_ACC = {
-    "body_acc": BODY_BOUNCE,
-    "body_pitch_acc": BODY_PITCH,
-    "bogie1_acc": BOGIE_BOUNCE[0],
-    "bogie2_acc": BOGIE_BOUNCE[1],
-    "wheel1_acc": WHEEL_DOFS[0],
-}
 
 
 @dataclass(frozen=True)
@@ -306,8 +296,8 @@ def _channel_values(channels, acceleration, forces, vectors, n_t) -> np.ndarray:
     dofs1, weights1, cell1, _ = vectors[0]
     out = np.empty((len(channels), acceleration.shape[1]))
     for row, name in enumerate(channels):
-        if name in _VEHICLE_ACC:
-            out[row] = acceleration[n_t + _VEHICLE_ACC[name]]
+        if name in ACCELERATION_CHANNEL_DOFS:
+            out[row] = acceleration[n_t + ACCELERATION_CHANNEL_DOFS[name]]
         elif name.endswith("_force"):
             out[row] = forces[int(name[len("wheel")]) - 1]
         elif name == "rail1_acc":

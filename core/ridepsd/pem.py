@@ -20,10 +20,10 @@ import numpy as np
 
 from .channels import CHANNELS
 from .coupled import coupled_system
-from .grids import frequency_grid, integrate_psd
+from .grids import integrate_psd, spectrum_grid
 from .params import ModelParameters
 from .period import PeriodMatrices, period_matrices
-from .result import ChannelSpectrum, SpectralResult
+from .result import SpectralResult, period_channel_spectra
 from .spectra import TrackSpectrum
 
 __all__ = [
@@ -122,24 +122,7 @@ class UnitSpectrumResponse:
         input_psd = spectrum.temporal_psd_per_hz(self.frequencies_hz, self.speed_mps)
         psd_over_period = self.gain * input_psd  # eq. 59
         variance = integrate_psd(psd_over_period, self.frequencies_hz)  # (K + 1, n_channels)
-        # trapezoid over t in [0, T]: exact for periodic channels, and correct to O(1/K²)
-        # for those that jump at t = T (sleeper and ballast of the current bay)
-        weights = np.ones(variance.shape[0])
-        weights[[0, -1]] = 0.5
-        weights /= weights.sum()
-        spectra = {}
-        for c, name in enumerate(self.channels):
-            spectra[name] = ChannelSpectrum(
-                name=name,
-                unit=CHANNELS[name].unit,
-                psd_per_hz=psd_over_period[0, c],
-                std=float(np.sqrt(variance[0, c])),
-                period_std={
-                    "mean": float(np.sqrt(weights @ variance[:, c])),
-                    "min": float(np.sqrt(variance[:, c].min())),
-                    "max": float(np.sqrt(variance[:, c].max())),
-                },
-            )
+        spectra = period_channel_spectra(self.channels, psd_over_period[0], variance)
         return SpectralResult(
             model="moving",
             speed_mps=self.speed_mps,
@@ -219,11 +202,7 @@ def predict_moving(
     if solver not in SOLVERS:
         raise ValueError(f"solver = {solver!r}; allowed: {', '.join(SOLVERS)}")
     if frequencies_hz is None:
-        frequencies_hz = frequency_grid(
-            speed_mps=speed_mps,
-            sleeper_spacing_m=params.track.sleeper_spacing_m,
-            discontinuities_hz=spectrum.switch_frequencies_hz(speed_mps),
-        )
+        frequencies_hz = spectrum_grid(speed_mps, params.track.sleeper_spacing_m, spectrum)
     frequencies_hz = np.asarray(frequencies_hz, dtype=float)
     names = tuple(channels) if channels is not None else tuple(CHANNELS)
     settings = {"solver": solver, "m": m, "n_samples": n_samples}

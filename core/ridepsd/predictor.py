@@ -39,7 +39,7 @@ from .grids import P2_BAND_HZ, P2_BAND_STEP_HZ, frequency_grid
 from .params import ModelParameters, default_parameters
 from .pem import DEFAULT_SAMPLES, DEFAULT_STEPS_PER_CYCLE, SOLVERS
 from .progress import ProgressBar
-from .result import ChannelSpectrum, SpectralResult
+from .result import SpectralResult, period_channel_spectra
 from .spectra import TrackSpectrum, spectrum_by_name
 
 __all__ = ["Predictor", "PredictorConfig", "default_jobs", "exact_result", "speed_grid_kmh"]
@@ -368,23 +368,7 @@ def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectr
     # cubic weights can undershoot in a steep valley of a PSD: a PSD is never negative
     psd = np.maximum(gain_t0, 0.0) * input_psd
     variance = np.maximum(variance, 0.0)
-    trapezoid = np.ones(variance.shape[0])
-    trapezoid[[0, -1]] = 0.5
-    trapezoid /= trapezoid.sum()
-    channels = {}
-    for c, name in enumerate(config.channels):
-        var = variance[:, c]
-        channels[name] = ChannelSpectrum(
-            name=name,
-            unit=CHANNELS[name].unit,
-            psd_per_hz=psd[c],
-            std=float(np.sqrt(var[0])),
-            period_std={
-                "mean": float(np.sqrt(trapezoid @ var)),
-                "min": float(np.sqrt(var.min())),
-                "max": float(np.sqrt(var.max())),
-            },
-        )
+    channels = period_channel_spectra(config.channels, psd, variance)
     return SpectralResult(
         model="moving",
         speed_mps=float(speed_mps),

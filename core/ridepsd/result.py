@@ -10,7 +10,7 @@ import numpy as np
 
 from .channels import channel
 
-__all__ = ["ChannelSpectrum", "SpectralResult", "pyplot"]
+__all__ = ["ChannelSpectrum", "SpectralResult", "period_channel_spectra", "pyplot"]
 
 
 def pyplot(headless: bool):
@@ -48,6 +48,36 @@ class ChannelSpectrum:
     psd_per_hz: np.ndarray
     std: float
     period_std: dict[str, float] = field(default_factory=dict)
+
+
+def period_channel_spectra(
+    channels: tuple[str, ...], psd_t0: np.ndarray, variance: np.ndarray
+) -> dict[str, ChannelSpectrum]:
+    """Channel results of the moving model from the PSD at t = 0 and the variances.
+
+    ``psd_t0`` (n_channels, n_freq); ``variance`` (K + 1, n_channels) at the instants
+    0..T of the sleeper period. The period mean is the trapezoid rule over [0, T]: exact
+    for periodic channels, and right for those that jump at t = T (the sleeper and
+    ballast of the current bay), whose two one-sided values both enter.
+    """
+    weights = np.ones(variance.shape[0])
+    weights[[0, -1]] = 0.5
+    weights /= weights.sum()
+    out = {}
+    for c, name in enumerate(channels):
+        var = variance[:, c]
+        out[name] = ChannelSpectrum(
+            name=name,
+            unit=channel(name).unit,
+            psd_per_hz=psd_t0[c],
+            std=float(np.sqrt(var[0])),
+            period_std={
+                "mean": float(np.sqrt(weights @ var)),
+                "min": float(np.sqrt(var.min())),
+                "max": float(np.sqrt(var.max())),
+            },
+        )
+    return out
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ import numpy as np
 from .params import VehicleParameters
 
 __all__ = [
+    "ACCELERATION_CHANNEL_DOFS",
     "BODY_BOUNCE",
     "BODY_PITCH",
     "BOGIE_BOUNCE",
@@ -38,6 +39,14 @@ BODY_BOUNCE, BODY_PITCH = 0, 1
 BOGIE_BOUNCE = (2, 4)
 BOGIE_PITCH = (3, 5)
 WHEEL_DOFS = (6, 7, 8, 9)
+# vehicle acceleration channels (see ridepsd.channels) and the dof each one reads
+ACCELERATION_CHANNEL_DOFS = {
+    "body_acc": BODY_BOUNCE,
+    "body_pitch_acc": BODY_PITCH,
+    "bogie1_acc": BOGIE_BOUNCE[0],
+    "bogie2_acc": BOGIE_BOUNCE[1],
+    "wheel1_acc": WHEEL_DOFS[0],
+}
 
 
 @dataclass(frozen=True)
