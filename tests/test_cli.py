@@ -115,8 +115,17 @@ def test_validate_moving_prints_table_4_and_the_peaks(capsys):
 
 
 def test_precompute_fills_the_cache_and_a_second_run_computes_nothing(tmp_path, capsys):
-    args = ["precompute", "--speeds", "100,120", "--solver", "harmonic", "--jobs", "2",
-            "--cache-dir", str(tmp_path)]
+    args = [
+        "precompute",
+        "--speeds",
+        "100,120",
+        "--solver",
+        "harmonic",
+        "--jobs",
+        "2",
+        "--cache-dir",
+        str(tmp_path),
+    ]
     assert main(args) == 0
     assert "2 to compute" in capsys.readouterr().out
     assert len(list(tmp_path.glob("*.npz"))) == 2
@@ -127,8 +136,22 @@ def test_precompute_fills_the_cache_and_a_second_run_computes_nothing(tmp_path, 
 def test_sweep_writes_figures_7_to_9_and_std_against_speed(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     out = tmp_path / "sweep"
-    assert main(["sweep", "--speeds", "80,160,200,250", "--solver", "harmonic",
-                 "--cache-dir", str(tmp_path / "cache"), "--out-dir", str(out)]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "--speeds",
+                "80,160,200,250",
+                "--solver",
+                "harmonic",
+                "--cache-dir",
+                str(tmp_path / "cache"),
+                "--out-dir",
+                str(out),
+            ]
+        )
+        == 0
+    )
     names = {p.name for p in out.glob("*.png")}
     assert {"fig7.png", "fig8.png", "fig9.png", "std_body_acc.png"} <= names
     assert len(names) == 3 + 12
