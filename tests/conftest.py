@@ -1,8 +1,8 @@
 """Shared test setup.
 
 ROS isolation is set before anything can import rclpy: in-process tests never send
-discovery traffic (OFF); tests that start other processes get LOCALHOST and a domain
-of their own per test process.
+discovery traffic (OFF, whatever the caller set); a test that starts other processes
+gives them LOCALHOST and this run's own ROS_DOMAIN_ID.
 """
 
 import os
@@ -10,7 +10,7 @@ import tempfile
 
 import pytest
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
 os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 90 + 1))
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="ridepsd-roslog-"))
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -307,10 +307,9 @@ class Predictor:
 
         ``spectrum``: an FRA class 1-6 (the paper's combined spectrum ``fraN``), a name of
         :func:`ridepsd.spectra.spectrum_names`, or a TrackSpectrum. Raises ValueError for a
-        speed outside the grid or an unknown spectrum, RuntimeError if not prepared.
+        speed outside the grid or an unknown spectrum, RuntimeError if a grid speed it needs
+        is not prepared yet (so a node can answer while :meth:`prepare` still runs).
         """
-        if not self.ready:
-            raise RuntimeError("predictor not prepared: call prepare() first")
         track = _spectrum(spectrum)
         speeds = self._speeds_mps
         if not (np.isfinite(speed_mps) and speeds[0] <= speed_mps <= speeds[-1]):
@@ -319,8 +318,14 @@ class Predictor:
                 f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s ({self.config.speeds_kmh[0]:g}-"
                 f"{self.config.speeds_kmh[-1]:g} km/h)"
             )
+        weights = _lagrange_weights(speeds, speed_mps)
+        missing = [self.config.speeds_kmh[i] for i, _ in weights if i not in self._data]
+        if missing:
+            raise RuntimeError(
+                f"grid speeds {missing} km/h are not prepared yet: call prepare() first"
+            )
         return _combine(
-            [(self._data[i], w) for i, w in _lagrange_weights(speeds, speed_mps)],
+            [(self._data[i], w) for i, w in weights],
             speed_mps,
             track,
             self.config,

@@ -1,0 +1,18 @@
+# Example parameters of the ride-monitor node:
+#   ridepsd-node --ros-args --params-file ros_pkg/ride_monitor.params.yaml
+ride_monitor:
+  ros__parameters:
+    params_file: ""            # vehicle/track TOML; empty: the paper's Tables 1-2
+    speeds_kmh: "20:400:5"     # predictor speed grid, km/h
+    solver: "harmonic"         # or "period" (the paper's method)
+    spectrum: "fra"            # FRA class from the track_class topic + short wave
+    cache_dir: ""              # empty: ~/.cache/ridepsd
+    precompute_jobs: 2
+    speed_hysteresis_mps: 0.5
+    max_rate_hz: 10.0
+    input_timeout_s: 2.0
+    standstill_mps: 0.5
+    max_speed_mps: 150.0
+    limit_body_acc_mps2: 0.5
+    limit_wheel_force_ratio: 0.3
+    diagnostics_rate_hz: 1.0

@@ -1,0 +1,51 @@
+"""Conversion between ridepsd results and standard ROS messages (no physics here)."""
+
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+
+__all__ = ["frequencies_message", "psd_message", "status", "std_message", "std_messages"]
+
+
+def _array(values: np.ndarray, label: str) -> Float64MultiArray:
+    values = np.asarray(values, dtype=float)
+    layout = MultiArrayLayout(
+        dim=[MultiArrayDimension(label=label, size=values.size, stride=values.size)],
+        data_offset=0,
+    )
+    return Float64MultiArray(layout=layout, data=values.tolist())
+
+
+def frequencies_message(frequencies_hz: np.ndarray) -> Float64MultiArray:
+    """The frequency axis, Hz."""
+    return _array(frequencies_hz, "frequency_hz")
+
+
+def psd_message(result, channel: str) -> Float64MultiArray:
+    """One-sided PSD per Hz of a channel, labelled with channel and unit."""
+    unit = result.channels[channel].unit
+    return _array(result.psd(channel), f"{channel} psd [{unit}^2/Hz] at t=0")
+
+
+def std_message(result, channels: tuple[str, ...]) -> Float64MultiArray:
+    """Period-mean std of every channel; the label lists the channels in order."""
+    values = [result.channels[c].period_std["mean"] for c in channels]
+    return _array(np.array(values), "std period mean: " + ",".join(channels))
+
+
+def std_messages(result, channels: tuple[str, ...]) -> dict[str, Float64]:
+    """Per channel: the period-mean std as a Float64."""
+    return {c: Float64(data=float(result.channels[c].period_std["mean"])) for c in channels}
+
+
+def status(level: int, name: str, message: str, values: dict) -> DiagnosticStatus:
+    """A DiagnosticStatus with key/value pairs (values formatted as text)."""
+    return DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id="ridepsd",
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+    )

@@ -1,0 +1,312 @@
+"""The ride-monitor node: speed and track class in, predicted PSDs and stds out.
+
+Thin: parse message -> :class:`ridepsd.monitor.Monitor` decides -> the core
+:class:`ridepsd.predictor.Predictor` answers -> build messages. Topics (relative names,
+remappable):
+
+- in: ``speed`` (std_msgs/Float64, m/s), ``track_class`` (std_msgs/UInt8, FRA 1..6)
+- out: ``~/frequencies`` (Float64MultiArray, Hz, reliable + transient local),
+  ``~/psd/<channel>`` (Float64MultiArray, one-sided per Hz at t = 0),
+  ``~/std`` (Float64MultiArray, period-mean std per channel, labelled),
+  ``~/std/<channel>`` (Float64), ``/diagnostics`` (diagnostic_msgs/DiagnosticArray).
+
+The predictor's missing grid speeds are computed in a background thread (which starts
+worker processes); the node answers as soon as the speeds it needs are ready.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64, Float64MultiArray, UInt8
+
+from ridepsd.monitor import Monitor, MonitorSettings
+from ridepsd.params import default_parameters, load_parameters
+from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.spectra import spectrum_by_name
+
+from . import messages
+
+__all__ = ["RideMonitorNode", "main"]
+
+_READ_ONLY = {
+    "params_file": ("", "vehicle/track parameter file (TOML); empty: the paper's"),
+    "speeds_kmh": ("20:400:5", "speed grid in km/h, 'start:stop:step' or 'v1,v2,...'"),
+    "solver": ("period", "moving-vehicle solver: 'period' (paper) or 'harmonic'"),
+    "spectrum": ("fra", "'fra' (class + short wave), 'fra_only', or a spectrum name"),
+    "cache_dir": ("", "predictor cache folder; empty: the user's cache dir"),
+}
+_DYNAMIC = {
+    # name: (default, description, low, high)
+    "speed_hysteresis_mps": (0.5, "republish when the speed moved more than this, m/s", 0.0, 20.0),
+    "max_rate_hz": (10.0, "at most this many publications per second", 0.01, 1000.0),
+    "input_timeout_s": (2.0, "diagnostics go STALE after this long without input, s", 0.01, 600.0),
+    "standstill_mps": (0.5, "below this speed the train stands still, m/s", 0.0, 10.0),
+    "max_speed_mps": (150.0, "faster than this is a sensor fault, m/s", 1.0, 300.0),
+    "limit_body_acc_mps2": (0.5, "WARN above this body-acceleration std, m/s^2", 0.001, 100.0),
+    "limit_wheel_force_ratio": (0.3, "WARN above this wheel-force std / static load", 0.001, 10.0),
+    "diagnostics_rate_hz": (1.0, "diagnostics publication rate, Hz", 0.1, 100.0),
+}
+
+
+class RideMonitorNode(Node):
+    """See the module docstring. ``predictor`` may be passed in (tests); else built from
+    the parameters."""
+
+    def __init__(self, predictor: Predictor | None = None, **kwargs):
+        super().__init__("ride_monitor", **kwargs)
+        for name, (default, text) in _READ_ONLY.items():
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=text, read_only=True)
+            )
+        self.declare_parameter(
+            "precompute_jobs",
+            2,
+            ParameterDescriptor(
+                description="processes for precomputing missing speeds",
+                read_only=True,
+                integer_range=[IntegerRange(from_value=1, to_value=64, step=1)],
+            ),
+        )
+        for name, (default, text, low, high) in _DYNAMIC.items():
+            self.declare_parameter(
+                name,
+                default,
+                ParameterDescriptor(
+                    description=text,
+                    floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
+                ),
+            )
+        self._lock = threading.Lock()
+        self.predictor = predictor or self._build_predictor()
+        self.channels = tuple(self.predictor.config.channels)
+        self.params = self.predictor.params
+        self.monitor = Monitor(self._settings({}))
+        self._spectrum = self.get_parameter("spectrum").value
+        self._check_spectrum()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.frequency_pub = self.create_publisher(Float64MultiArray, "~/frequencies", latched)
+        self.psd_pubs = {
+            c: self.create_publisher(Float64MultiArray, f"~/psd/{c}", 10) for c in self.channels
+        }
+        self.std_pub = self.create_publisher(Float64MultiArray, "~/std", 10)
+        self.std_pubs = {c: self.create_publisher(Float64, f"~/std/{c}", 10) for c in self.channels}
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(Float64, "speed", self._on_speed, 10)
+        self.create_subscription(UInt8, "track_class", self._on_class, 10)
+        self.frequency_pub.publish(messages.frequencies_message(self.predictor.frequencies_hz))
+
+        self.last_result = None
+        self.last_decision = None
+        self.progress = (0, 0)
+        self._stop = threading.Event()
+        self._worker = threading.Thread(
+            target=self._prepare, name="ridepsd-precompute", daemon=True
+        )
+        self._worker.start()
+        self._diagnostics_timer = self.create_timer(
+            1.0 / self.get_parameter("diagnostics_rate_hz").value, self._publish_diagnostics
+        )
+        self._poll_timer = self.create_timer(
+            1.0 / self.get_parameter("max_rate_hz").value, self._poll
+        )
+
+    # ---- set-up -------------------------------------------------------------------
+    def _build_predictor(self) -> Predictor:
+        path = self.get_parameter("params_file").value
+        params = load_parameters(path) if path else default_parameters()
+        config = PredictorConfig(
+            speeds_kmh=speed_grid_kmh(self.get_parameter("speeds_kmh").value),
+            solver=self.get_parameter("solver").value,
+        )
+        cache = self.get_parameter("cache_dir").value or None
+        return Predictor(
+            params, config, cache_dir=cache, warn=lambda text: self.get_logger().warning(text)
+        )
+
+    def _prepare(self) -> None:
+        jobs = self.get_parameter("precompute_jobs").value
+        try:
+            self.progress = (0, len(self.predictor.missing_speeds_kmh()))
+            self.predictor.prepare(jobs=jobs, progress=self._on_progress)
+        except Exception as error:  # reported in diagnostics; the node keeps running
+            self.get_logger().error(f"precompute failed: {error}")
+            self.progress = (-1, self.progress[1])
+
+    def _on_progress(self, done: int, total: int) -> None:
+        self.progress = (done, total)
+        if self._stop.is_set():
+            raise KeyboardInterrupt  # leave the precompute loop at shutdown
+
+    def _check_spectrum(self) -> None:
+        if self._spectrum not in ("fra", "fra_only"):
+            spectrum_by_name(self._spectrum)  # raises with the allowed names
+
+    def _settings(self, changes: dict) -> MonitorSettings:
+        value = lambda name: changes.get(name, self.get_parameter(name).value)  # noqa: E731
+        return MonitorSettings(
+            speed_hysteresis_mps=value("speed_hysteresis_mps"),
+            max_rate_hz=value("max_rate_hz"),
+            input_timeout_s=value("input_timeout_s"),
+            standstill_mps=value("standstill_mps"),
+            max_speed_mps=value("max_speed_mps"),
+            grid_mps=(float(self.predictor.speeds_mps[0]), float(self.predictor.speeds_mps[-1])),
+        )
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        changes = {p.name: p.value for p in parameters if p.name in _DYNAMIC}
+        try:
+            settings = self._settings(changes)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        if changes.get("standstill_mps", 0.0) > settings.grid_mps[0]:
+            return SetParametersResult(
+                successful=False,
+                reason=f"standstill_mps must stay below the grid's lowest speed "
+                f"{settings.grid_mps[0]:.4g} m/s",
+            )
+        if settings.max_speed_mps < settings.grid_mps[1]:
+            return SetParametersResult(
+                successful=False,
+                reason=f"max_speed_mps must not be below the grid's highest speed "
+                f"{settings.grid_mps[1]:.4g} m/s",
+            )
+        with self._lock:
+            self.monitor.settings = settings
+        return SetParametersResult(successful=True)
+
+    # ---- inputs ---------------------------------------------------------------------
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_speed(self, message: Float64) -> None:
+        with self._lock:
+            self._act(self.monitor.on_speed(self._now_s(), message.data))
+
+    def _on_class(self, message: UInt8) -> None:
+        with self._lock:
+            self._act(self.monitor.on_class(self._now_s(), int(message.data)))
+
+    def _poll(self) -> None:
+        with self._lock:
+            if self.monitor.speed_mps is not None and self.monitor.track_class is not None:
+                decision = self.monitor.poll(self._now_s())
+                if decision.publish:
+                    self._act(decision)
+
+    def _act(self, decision) -> None:
+        self.last_decision = decision
+        if decision.action == "reject":
+            self.get_logger().warning(decision.reason, throttle_duration_sec=5.0)
+            return
+        if not decision.publish:
+            return
+        spectrum = {
+            "fra": f"fra{decision.track_class}",
+            "fra_only": f"fra{decision.track_class}_only",
+        }.get(self._spectrum, self._spectrum)
+        try:
+            result = self.predictor.query(decision.speed_mps, spectrum)
+        except RuntimeError as error:  # needed speeds still being computed
+            self.monitor.published = None  # publish as soon as they are ready
+            self.monitor.counts["not_ready"] += 1
+            self.get_logger().info(str(error), throttle_duration_sec=5.0)
+            return
+        self.last_result = result
+        for channel in self.channels:
+            self.psd_pubs[channel].publish(messages.psd_message(result, channel))
+        self.std_pub.publish(messages.std_message(result, self.channels))
+        for channel, message in messages.std_messages(result, self.channels).items():
+            self.std_pubs[channel].publish(message)
+
+    # ---- health -----------------------------------------------------------------------
+    def _level(self, result) -> tuple[int, str]:
+        body_limit = self.get_parameter("limit_body_acc_mps2").value
+        ratio_limit = self.get_parameter("limit_wheel_force_ratio").value
+        body = (
+            result.channels["body_acc"].period_std["max"] if "body_acc" in result.channels else 0.0
+        )
+        forces = [
+            result.channels[c].period_std["max"] / self.params.static_wheel_load_n
+            for c in result.channels
+            if c.endswith("_force")
+        ]
+        ratio = max(forces, default=0.0)
+        if body > 1.5 * body_limit or ratio > 1.5 * ratio_limit:
+            return DiagnosticStatus.ERROR, "predicted vibration far above the limits"
+        if body > body_limit or ratio > ratio_limit:
+            return DiagnosticStatus.WARN, "predicted vibration above the limits"
+        return DiagnosticStatus.OK, "predicted vibration within the limits"
+
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            now = self._now_s()
+            done, total = self.progress
+            values = {
+                "speed_mps": self.monitor.speed_mps,
+                "track_class": self.monitor.track_class,
+                "spectrum": self._spectrum,
+                "precompute": "failed" if done < 0 else f"{done}/{total} speeds",
+                "last_decision": getattr(self.last_decision, "action", "none"),
+                **{k: v for k, v in sorted(self.monitor.counts.items())},
+            }
+            if self.monitor.stale(now):
+                level, text = DiagnosticStatus.STALE, "no input within the timeout"
+            elif self.last_decision is not None and self.last_decision.action == "standstill":
+                level, text = DiagnosticStatus.OK, "standstill: no spectrum is published"
+            elif self.last_result is None:
+                level, text = DiagnosticStatus.OK, "waiting for inputs or precomputation"
+            else:
+                level, text = self._level(self.last_result)
+                for name, c in self.last_result.channels.items():
+                    values[f"{name} std t0/mean/min/max"] = (
+                        f"{c.std:.6g}/{c.period_std['mean']:.6g}/"
+                        f"{c.period_std['min']:.6g}/{c.period_std['max']:.6g} {c.unit}"
+                    )
+            array = DiagnosticArray()
+            array.header.stamp = self.get_clock().now().to_msg()
+            array.status = [messages.status(level, "ridepsd: ride prediction", text, values)]
+        self.diagnostics_pub.publish(array)
+
+    def shutdown(self) -> None:
+        """Stop background work (the precompute stops after its current speed)."""
+        self._stop.set()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ridepsd-node`` and ``python -m ridepsd_ros`` (takes --ros-args)."""
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = None
+    try:
+        node = RideMonitorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.shutdown()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

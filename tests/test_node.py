@@ -1,0 +1,172 @@
+"""The ROS 2 ride-monitor node, in process (no discovery traffic: see conftest.py)."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Float64, Float64MultiArray, UInt8  # noqa: E402
+
+from ridepsd.predictor import Predictor, PredictorConfig  # noqa: E402
+
+SMALL = PredictorConfig(speeds_kmh=(100.0, 120.0), solver="harmonic", n_log=120, f_max_hz=200.0)
+
+
+@pytest.fixture(scope="module")
+def predictor(params, tmp_path_factory):
+    return Predictor(params, SMALL, cache_dir=tmp_path_factory.mktemp("cache")).prepare()
+
+
+class Harness:
+    """Node under test + a helper node on one executor, spun from the test thread."""
+
+    def __init__(self, predictor):
+        from ridepsd_ros.node import RideMonitorNode
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = RideMonitorNode(predictor=predictor, context=self.context)
+        self.helper = rclpy.create_node("helper", context=self.context)
+        self.received = {"std": [], "psd": [], "diag": []}
+        self.helper.create_subscription(
+            Float64MultiArray, "/ride_monitor/std", self.received["std"].append, 10
+        )
+        self.helper.create_subscription(
+            Float64MultiArray, "/ride_monitor/psd/wheel1_force", self.received["psd"].append, 10
+        )
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.helper.create_subscription(
+            DiagnosticArray, "/diagnostics", self.received["diag"].append, 10
+        )
+        self.speed = self.helper.create_publisher(Float64, "speed", 10)
+        self.track_class = self.helper.create_publisher(UInt8, "track_class", 10)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.helper)
+        self.spin_until(
+            lambda: (
+                self.speed.get_subscription_count() > 0
+                and self.track_class.get_subscription_count() > 0
+            )
+        )
+
+    def spin_until(self, condition, timeout_s=5.0):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return condition()
+
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.node.shutdown()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.helper.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def harness(predictor):
+    h = Harness(predictor)
+    yield h
+    h.close()
+
+
+def test_published_spectra_and_stds_equal_the_predictor_query(harness, predictor):
+    harness.track_class.publish(UInt8(data=5))
+    harness.speed.publish(Float64(data=110 / 3.6))
+    assert harness.spin_until(lambda: harness.received["std"] and harness.received["psd"])
+    expected = predictor.query(110 / 3.6, 5)
+    channels = harness.node.channels
+    std = harness.received["std"][-1]
+    assert std.layout.dim[0].label.endswith(",".join(channels))
+    np.testing.assert_allclose(
+        std.data, [expected.channels[c].period_std["mean"] for c in channels], rtol=1e-15
+    )
+    np.testing.assert_allclose(
+        harness.received["psd"][-1].data, expected.psd("wheel1_force"), rtol=1e-15
+    )
+
+
+def test_a_late_joiner_receives_the_frequency_axis(harness, predictor):
+    got = []
+    latched = QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
+    harness.helper.create_subscription(
+        Float64MultiArray, "/ride_monitor/frequencies", got.append, latched
+    )
+    assert harness.spin_until(lambda: got)
+    np.testing.assert_array_equal(got[0].data, predictor.frequencies_hz)
+    assert got[0].layout.dim[0].label == "frequency_hz"
+
+
+@pytest.mark.parametrize(
+    ("speed", "counter"),
+    [
+        (math.nan, "rejected_speed_not_finite"),
+        (math.inf, "rejected_speed_not_finite"),
+        (-5.0, "rejected_speed_negative"),
+        (1000.0, "rejected_speed_absurd"),
+        (60.0, "rejected_beyond_grid"),
+    ],
+)
+def test_bad_speeds_publish_nothing_and_are_counted(harness, speed, counter):
+    harness.track_class.publish(UInt8(data=6))
+    harness.speed.publish(Float64(data=speed))
+    assert harness.spin_until(lambda: harness.node.monitor.counts[counter] == 1)
+    harness.spin_for(0.2)
+    assert harness.received["std"] == []
+
+
+def test_bad_class_is_counted_and_the_last_good_class_kept(harness):
+    harness.track_class.publish(UInt8(data=6))
+    harness.spin_until(lambda: harness.node.monitor.track_class == 6)
+    harness.track_class.publish(UInt8(data=9))
+    assert harness.spin_until(
+        lambda: harness.node.monitor.counts["rejected_class_out_of_range"] == 1
+    )
+    assert harness.node.monitor.track_class == 6
+
+
+def test_standstill_publishes_no_spectrum_and_says_so(harness):
+    harness.track_class.publish(UInt8(data=6))
+    harness.speed.publish(Float64(data=0.0))
+
+    def said_standstill():
+        return any("standstill" in d.status[0].message for d in harness.received["diag"])
+
+    assert harness.spin_until(said_standstill, timeout_s=4.0)
+    assert harness.received["std"] == []
+
+
+def test_diagnostics_go_stale_without_input(harness):
+    assert harness.spin_until(lambda: harness.received["diag"], timeout_s=3.0)
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    # nothing received yet: STALE
+    assert harness.received["diag"][-1].status[0].level == DiagnosticStatus.STALE
+
+
+def test_invalid_parameters_are_refused_with_a_reason(harness):
+    results = harness.node.set_parameters([Parameter("max_rate_hz", value=-1.0)])
+    assert not results[0].successful
+    results = harness.node.set_parameters([Parameter("speeds_kmh", value="10:20:5")])
+    assert not results[0].successful  # read-only after start
+    results = harness.node.set_parameters([Parameter("max_speed_mps", value=20.0)])
+    assert not results[0].successful and "max_speed_mps" in results[0].reason
+    assert harness.node.set_parameters([Parameter("speed_hysteresis_mps", value=1.0)])[0].successful
+    assert harness.node.monitor.settings.speed_hysteresis_mps == 1.0
