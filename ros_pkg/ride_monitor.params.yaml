@@ -16,3 +16,7 @@ ride_monitor:
     limit_body_acc_mps2: 0.5
     limit_wheel_force_ratio: 0.3
     diagnostics_rate_hz: 1.0
+    f_min_hz: 0.5
+    f_max_hz: 2000.0
+    n_frequencies: 1200
+    channels: ""               # comma-separated; empty: all

@@ -34,7 +34,8 @@ DRIVER = textwrap.dedent("""
 """)
 
 
-def test_entry_point_answers_over_topics_and_exits_cleanly_on_sigint(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_entry_point_answers_over_topics_and_exits_cleanly(tmp_path, stop):
     env = dict(
         os.environ,
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -65,7 +66,7 @@ def test_entry_point_answers_over_topics_and_exits_cleanly_on_sigint(tmp_path):
         )
         result = json.loads(driver.stdout.strip().splitlines()[-1])
     finally:
-        node.send_signal(signal.SIGINT)
+        node.send_signal(stop)
         output, _ = node.communicate(timeout=30)
     assert result, f"no std message arrived; node said: {output[-2000:]}"
     assert result["label"].startswith("std period mean: body_acc")

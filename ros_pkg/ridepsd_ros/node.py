@@ -16,6 +16,7 @@ worker processes); the node answers as soon as the speeds it needs are ready.
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 
@@ -31,6 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
+from ridepsd.channels import CHANNELS
 from ridepsd.monitor import Monitor, MonitorSettings
 from ridepsd.params import default_parameters, load_parameters
 from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
@@ -46,6 +48,12 @@ _READ_ONLY = {
     "solver": ("period", "moving-vehicle solver: 'period' (paper) or 'harmonic'"),
     "spectrum": ("fra", "'fra' (class + short wave), 'fra_only', or a spectrum name"),
     "cache_dir": ("", "predictor cache folder; empty: the user's cache dir"),
+    "channels": ("", "comma-separated channels to publish; empty: all"),
+}
+_READ_ONLY_NUMBERS = {
+    # name: (default, description, low, high)
+    "f_min_hz": (0.5, "bottom of the frequency band, Hz", 0.01, 100.0),
+    "f_max_hz": (2000.0, "top of the frequency band, Hz", 10.0, 10000.0),
 }
 _DYNAMIC = {
     # name: (default, description, low, high)
@@ -77,6 +85,25 @@ class RideMonitorNode(Node):
                 description="processes for precomputing missing speeds",
                 read_only=True,
                 integer_range=[IntegerRange(from_value=1, to_value=64, step=1)],
+            ),
+        )
+        for name, (default, text, low, high) in _READ_ONLY_NUMBERS.items():
+            self.declare_parameter(
+                name,
+                default,
+                ParameterDescriptor(
+                    description=text,
+                    read_only=True,
+                    floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
+                ),
+            )
+        self.declare_parameter(
+            "n_frequencies",
+            1200,
+            ParameterDescriptor(
+                description="log-spaced frequencies of the output grid",
+                read_only=True,
+                integer_range=[IntegerRange(from_value=10, to_value=20000, step=1)],
             ),
         )
         for name, (default, text, low, high) in _DYNAMIC.items():
@@ -132,9 +159,16 @@ class RideMonitorNode(Node):
     def _build_predictor(self) -> Predictor:
         path = self.get_parameter("params_file").value
         params = load_parameters(path) if path else default_parameters()
+        channels = self.get_parameter("channels").value
         config = PredictorConfig(
             speeds_kmh=speed_grid_kmh(self.get_parameter("speeds_kmh").value),
             solver=self.get_parameter("solver").value,
+            f_min_hz=self.get_parameter("f_min_hz").value,
+            f_max_hz=self.get_parameter("f_max_hz").value,
+            n_log=self.get_parameter("n_frequencies").value,
+            channels=(
+                tuple(c.strip() for c in channels.split(",")) if channels else tuple(CHANNELS)
+            ),
         )
         cache = self.get_parameter("cache_dir").value or None
         return Predictor(
@@ -293,6 +327,8 @@ class RideMonitorNode(Node):
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ridepsd-node`` and ``python -m ridepsd_ros`` (takes --ros-args)."""
     rclpy.init(args=argv if argv is not None else sys.argv)
+    # SIGTERM (service managers) ends the node like SIGINT: clean shutdown, exit 0
+    signal.signal(signal.SIGTERM, lambda signum, frame: rclpy.try_shutdown())
     node = None
     try:
         node = RideMonitorNode()
