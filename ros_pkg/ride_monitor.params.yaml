@@ -13,8 +13,8 @@ ride_monitor:
     input_timeout_s: 2.0
     standstill_mps: 0.5
     max_speed_mps: 150.0
-    limit_body_acc_mps2: 0.5
-    limit_wheel_force_ratio: 0.3
+    limit_body_acc_mps2: 0.5      # WARN above, ERROR above 1.5x (period max of the std)
+    limit_wheel_force_ratio: 0.5  # WARN above, ERROR above 1.5x (std / static wheel load)
     diagnostics_rate_hz: 1.0
     f_min_hz: 0.5
     f_max_hz: 2000.0

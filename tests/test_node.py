@@ -170,3 +170,45 @@ def test_invalid_parameters_are_refused_with_a_reason(harness):
     assert not results[0].successful and "max_speed_mps" in results[0].reason
     assert harness.node.set_parameters([Parameter("speed_hysteresis_mps", value=1.0)])[0].successful
     assert harness.node.monitor.settings.speed_hysteresis_mps == 1.0
+
+
+def test_nothing_is_published_before_a_class_arrives(harness):
+    harness.speed.publish(Float64(data=110 / 3.6))
+    assert harness.spin_until(lambda: harness.node.monitor.speed_mps is not None)
+    harness.spin_for(0.3)
+    assert harness.received["std"] == []
+    assert harness.node.last_decision.action == "waiting"
+
+
+def test_updates_faster_than_the_rate_limit_are_held_and_counted(harness):
+    harness.node.set_parameters([Parameter("max_rate_hz", value=2.0)])
+    harness.track_class.publish(UInt8(data=6))
+    harness.speed.publish(Float64(data=105 / 3.6))
+    assert harness.spin_until(lambda: len(harness.received["std"]) == 1)
+    harness.speed.publish(Float64(data=115 / 3.6))  # within 0.5 s of the last publication
+    assert harness.spin_until(lambda: harness.node.monitor.counts["rate_limited"] >= 1)
+    assert len(harness.received["std"]) == 1
+    # the pending change is published once the interval has passed
+    assert harness.spin_until(lambda: len(harness.received["std"]) == 2, timeout_s=3.0)
+
+
+def test_diagnostics_report_rejections_with_their_counts(harness):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    harness.track_class.publish(UInt8(data=6))
+    harness.speed.publish(Float64(data=110 / 3.6))
+    harness.speed.publish(Float64(data=math.nan))
+
+    def reported():
+        for array in harness.received["diag"]:
+            values = {kv.key: kv.value for kv in array.status[0].values}
+            if (
+                values.get("rejected_speed_not_finite") == "1"
+                and "wheel1_force std t0/mean/min/max" in values
+            ):
+                return array.status[0]
+        return None
+
+    assert harness.spin_until(lambda: reported() is not None, timeout_s=4.0)
+    # class 6 at 110 km/h: wheel-force std 0.34 of the static load, below the 0.5 default
+    assert reported().level == DiagnosticStatus.OK

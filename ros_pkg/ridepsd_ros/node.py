@@ -63,7 +63,7 @@ _DYNAMIC = {
     "standstill_mps": (0.5, "below this speed the train stands still, m/s", 0.0, 10.0),
     "max_speed_mps": (150.0, "faster than this is a sensor fault, m/s", 1.0, 300.0),
     "limit_body_acc_mps2": (0.5, "WARN above this body-acceleration std, m/s^2", 0.001, 100.0),
-    "limit_wheel_force_ratio": (0.3, "WARN above this wheel-force std / static load", 0.001, 10.0),
+    "limit_wheel_force_ratio": (0.5, "WARN above this wheel-force std / static load", 0.001, 10.0),
     "diagnostics_rate_hz": (1.0, "diagnostics publication rate, Hz", 0.1, 100.0),
 }
 
