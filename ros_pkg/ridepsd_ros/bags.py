@@ -1,0 +1,305 @@
+"""Recorded inputs and offline bag analysis (rosbags; no running ROS graph needed).
+
+- :func:`write_demo_bags` writes the repository's ``bags/``: deterministic rosbag2
+  MCAP bags of ``speed`` (Float64, m/s, 10 Hz) and ``track_class`` (UInt8, 1 Hz) as a
+  train-monitoring stack records them.
+- :func:`analyze_bag` feeds a bag's inputs through the same decision logic as the node
+  (:class:`ridepsd.monitor.Monitor`, with the node's spectrum mapping) and the core
+  :class:`ridepsd.predictor.Predictor`, and writes an output bag with the node's topics
+  and types stamped with the input times, plus a CSV and JSON summary and a plot.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from ridepsd.monitor import Monitor, MonitorSettings
+
+__all__ = ["BagError", "analyze_bag", "spectrum_for", "write_demo_bags"]
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+FLOAT64 = "std_msgs/msg/Float64"
+UINT8 = "std_msgs/msg/UInt8"
+ARRAY = "std_msgs/msg/Float64MultiArray"
+START_NS = 1_765_000_000 * 1_000_000_000  # an arbitrary fixed epoch: bags are reproducible
+
+
+class BagError(ValueError):
+    """A bag cannot be analysed (missing topic, wrong type, unreadable file)."""
+
+
+def spectrum_for(family: str, track_class: int) -> str:
+    """The spectrum name the node uses for a track class (``fra``, ``fra_only`` or a name)."""
+    return {"fra": f"fra{track_class}", "fra_only": f"fra{track_class}_only"}.get(family, family)
+
+
+# ---- recorded inputs --------------------------------------------------------------------
+def _speed_profile_a(t: np.ndarray) -> np.ndarray:
+    """Standstill 5 s, accelerate at 0.5 m/s² to 83 m/s (≈300 km/h), cruise 60 s, brake
+    at 0.8 m/s² to a stop, standstill 5 s (m/s)."""
+    top = 83.0
+    t_accel = top / 0.5
+    t_cruise = 60.0
+    t_brake = top / 0.8
+    speed = np.zeros_like(t)
+    accel = (t >= 5) & (t < 5 + t_accel)
+    speed[accel] = 0.5 * (t[accel] - 5)
+    cruise = (t >= 5 + t_accel) & (t < 5 + t_accel + t_cruise)
+    speed[cruise] = top
+    brake_start = 5 + t_accel + t_cruise
+    brake = (t >= brake_start) & (t < brake_start + t_brake)
+    speed[brake] = top - 0.8 * (t[brake] - brake_start)
+    return speed
+
+
+def _write(path: Path, speeds: list[tuple[float, float]], classes: list[tuple[float, int]]):
+    if path.exists():
+        import shutil
+
+        shutil.rmtree(path)
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        speed = writer.add_connection("/speed", FLOAT64, typestore=TYPESTORE)
+        track = writer.add_connection("/track_class", UINT8, typestore=TYPESTORE)
+        Float64 = TYPESTORE.types[FLOAT64]
+        UInt8 = TYPESTORE.types[UINT8]
+        events = [(t, 0, v) for t, v in speeds] + [(t, 1, c) for t, c in classes]
+        for t, kind, value in sorted(events, key=lambda e: (e[0], e[1])):
+            stamp = START_NS + round(float(t) * 1e9)
+            if kind == 0:
+                writer.write(speed, stamp, TYPESTORE.serialize_cdr(Float64(data=value), FLOAT64))
+            else:
+                writer.write(
+                    track, stamp, TYPESTORE.serialize_cdr(UInt8(data=np.uint8(value)), UINT8)
+                )
+
+
+def write_demo_bags(directory: str | Path) -> list[Path]:
+    """Write ``run_a`` (a full run) and ``awkward_b`` (bad inputs) into ``directory``."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    t = np.arange(0.0, 5 + 166 + 60 + 103.75 + 5, 0.1)
+    speed = _speed_profile_a(t)
+    duration = t[-1]
+    class_changes = [(0.0, 6), (0.3 * duration, 5), (0.55 * duration, 4), (0.8 * duration, 6)]
+
+    def class_at(time_s):
+        return [c for start, c in class_changes if start <= time_s][-1]
+
+    class_times = np.arange(0.0, duration, 1.0)
+    run_a = directory / "run_a"
+    _write(
+        run_a,
+        list(zip(t.tolist(), speed.tolist(), strict=True)),
+        [(float(s), class_at(s)) for s in class_times],
+    )
+
+    # awkward_b: 60 s at about 120 km/h with every kind of bad input
+    t_b = np.arange(0.0, 60.0, 0.1)
+    speed_b = 33.0 + 2.0 * np.sin(2 * np.pi * t_b / 30.0)
+    speeds = [
+        (float(a), float(b)) for a, b in zip(t_b, speed_b, strict=True) if not 20.0 <= a < 25.0
+    ]  # a 5 s dropout
+    speeds += [
+        (10.05, math.nan),
+        (12.05, math.inf),
+        (14.05, -math.inf),
+        (16.05, -5.0),
+        (18.05, 900.0),
+        (30.05, 0.2),
+        (45.05, 140.0),
+    ]
+    speeds += [(40.0 + 0.001 * k, 34.0 + 0.3 * k) for k in range(10)]  # a 10x burst
+    classes = [(float(s), 6) for s in np.arange(1.0, 60.0, 1.0)]
+    classes += [(5.5, 0), (7.5, 7), (9.5, 255)]  # glitches; no class before t = 1 s
+    awkward = directory / "awkward_b"
+    _write(awkward, speeds, classes)
+    return [run_a, awkward]
+
+
+# ---- analysis -----------------------------------------------------------------------
+@dataclass
+class Analysis:
+    """What :func:`analyze_bag` found: one row per publication, and the counters."""
+
+    rows: list[dict] = field(default_factory=list)
+    counts: dict = field(default_factory=dict)
+
+
+def _read_inputs(path: Path, speed_topic: str, class_topic: str):
+    try:
+        reader = AnyReader([path], default_typestore=TYPESTORE)
+        reader.open()
+    except Exception as error:
+        raise BagError(f"{path}: cannot read the bag ({type(error).__name__}: {error})") from None
+    try:
+        topics = {c.topic: c for c in reader.connections}
+        for topic, wanted in ((speed_topic, FLOAT64), (class_topic, UINT8)):
+            if topic not in topics:
+                raise BagError(f"{path}: topic {topic!r} is missing; the bag has {sorted(topics)}")
+            if topics[topic].msgtype != wanted:
+                raise BagError(
+                    f"{path}: topic {topic!r} is {topics[topic].msgtype}, expected {wanted}"
+                )
+        chosen = [topics[speed_topic], topics[class_topic]]
+        events = []
+        try:
+            for connection, stamp, raw in reader.messages(connections=chosen):
+                message = reader.deserialize(raw, connection.msgtype)
+                kind = "speed" if connection.topic == speed_topic else "class"
+                events.append((stamp, kind, message.data))
+        except Exception as error:
+            raise BagError(
+                f"{path}: the bag is damaged ({type(error).__name__}: {error})"
+            ) from None
+        return events
+    finally:
+        reader.close()
+
+
+def analyze_bag(
+    in_bag: str | Path,
+    out_bag: str | Path,
+    predictor,
+    settings: MonitorSettings | None = None,
+    spectrum_family: str = "fra",
+    speed_topic: str = "/speed",
+    class_topic: str = "/track_class",
+    node_name: str = "ride_monitor",
+) -> Analysis:
+    """Analyse a bag's inputs offline and write the node's outputs (see module docstring).
+
+    The output bag is written under ``<out_bag>.partial`` and renamed at the end: a
+    failed analysis leaves no output bag behind. Also writes ``<out_bag>.csv`` (one row
+    per publication: time, speed, class, period-mean std per channel) and
+    ``<out_bag>.json`` (counters, maxima).
+
+    The output bag is written to a temporary directory and renamed at the end: a failed
+    analysis leaves no output bag behind. Writes ``<out_bag>.csv`` and ``<out_bag>.json``.
+    """
+    in_bag, out_bag = Path(in_bag), Path(out_bag)
+    events = _read_inputs(in_bag, speed_topic, class_topic)
+    settings = settings or MonitorSettings(
+        grid_mps=(float(predictor.speeds_mps[0]), float(predictor.speeds_mps[-1]))
+    )
+    monitor = Monitor(settings)
+    channels = tuple(predictor.config.channels)
+    if out_bag.exists():
+        raise BagError(f"{out_bag} exists; choose another output path")
+    partial = out_bag.with_name(out_bag.name + ".partial")
+    if partial.exists():
+        import shutil
+
+        shutil.rmtree(partial)
+    analysis = Analysis()
+    Array = TYPESTORE.types[ARRAY]
+    Layout = TYPESTORE.types["std_msgs/msg/MultiArrayLayout"]
+    Dim = TYPESTORE.types["std_msgs/msg/MultiArrayDimension"]
+    Float64 = TYPESTORE.types[FLOAT64]
+
+    def array(values, label):
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        layout = Layout(dim=[Dim(label=label, size=values.size, stride=values.size)], data_offset=0)
+        return TYPESTORE.serialize_cdr(Array(layout=layout, data=values), ARRAY)
+
+    with Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        base = f"/{node_name}"
+        frequencies = writer.add_connection(f"{base}/frequencies", ARRAY, typestore=TYPESTORE)
+        psd = {
+            c: writer.add_connection(f"{base}/psd/{c}", ARRAY, typestore=TYPESTORE)
+            for c in channels
+        }
+        std = writer.add_connection(f"{base}/std", ARRAY, typestore=TYPESTORE)
+        std_each = {
+            c: writer.add_connection(f"{base}/std/{c}", FLOAT64, typestore=TYPESTORE)
+            for c in channels
+        }
+        first_stamp = events[0][0] if events else START_NS
+        writer.write(frequencies, first_stamp, array(predictor.frequencies_hz, "frequency_hz"))
+        for stamp, kind, value in events:
+            time_s = stamp * 1e-9
+            if kind == "speed":
+                decision = monitor.on_speed(time_s, float(value))
+            else:
+                decision = monitor.on_class(time_s, int(value))
+            if not decision.publish:
+                continue
+            result = predictor.query(
+                decision.speed_mps, spectrum_for(spectrum_family, decision.track_class)
+            )
+            for c in channels:
+                unit = result.channels[c].unit
+                writer.write(psd[c], stamp, array(result.psd(c), f"{c} psd [{unit}^2/Hz] at t=0"))
+            means = [result.channels[c].period_std["mean"] for c in channels]
+            writer.write(std, stamp, array(means, "std period mean: " + ",".join(channels)))
+            for c, value_c in zip(channels, means, strict=True):
+                writer.write(
+                    std_each[c], stamp, TYPESTORE.serialize_cdr(Float64(data=value_c), FLOAT64)
+                )
+            analysis.rows.append(
+                {
+                    "time_s": time_s - first_stamp * 1e-9,
+                    "speed_mps": decision.speed_mps,
+                    "track_class": decision.track_class,
+                    **{f"{c}_std_mean": m for c, m in zip(channels, means, strict=True)},
+                }
+            )
+    analysis.counts = dict(sorted(monitor.counts.items()))
+    partial.rename(out_bag)
+    _write_summary(out_bag, analysis, channels)
+    return analysis
+
+
+def _write_summary(out_bag: Path, analysis: Analysis, channels) -> None:
+    fields = ["time_s", "speed_mps", "track_class", *[f"{c}_std_mean" for c in channels]]
+    with Path(f"{out_bag}.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(analysis.rows)
+    Path(f"{out_bag}.json").write_text(
+        json.dumps(
+            {
+                "publications": len(analysis.rows),
+                "counts": analysis.counts,
+                "max_std": {
+                    c: max((r[f"{c}_std_mean"] for r in analysis.rows), default=None)
+                    for c in channels
+                },
+            },
+            indent=1,
+        )
+    )
+
+
+def plot_analysis(
+    analysis: Analysis, path: str | Path, channels=("body_acc", "sleeper1_acc", "wheel1_force")
+) -> None:
+    """std over time of a few channels, with speed and class (PNG)."""
+    from ridepsd.result import pyplot
+
+    plt = pyplot(headless=True)
+    t = [r["time_s"] for r in analysis.rows]
+    fig, axes = plt.subplots(
+        len(channels) + 1, 1, figsize=(9, 2.2 * (len(channels) + 1)), sharex=True
+    )
+    axes[0].plot(t, [3.6 * r["speed_mps"] for r in analysis.rows], ".", ms=2)
+    axes[0].set_ylabel("speed (km/h)")
+    twin = axes[0].twinx()
+    twin.step(t, [r["track_class"] for r in analysis.rows], "r-", where="post", lw=0.8)
+    twin.set_ylabel("FRA class", color="r")
+    for ax, c in zip(axes[1:], channels, strict=True):
+        ax.plot(t, [r[f"{c}_std_mean"] for r in analysis.rows], ".", ms=2)
+        ax.set_ylabel(f"{c} std")
+        ax.grid(True, lw=0.3)
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
