@@ -32,8 +32,17 @@ def main(argv: list[str] | None = None) -> int:
     analyze.add_argument("--speeds", default="20:400:5", help="predictor speed grid, km/h")
     analyze.add_argument("--cache-dir")
     analyze.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    args = parser.parse_args(argv)
+    play = commands.add_parser("play", help="publish a bag with its original timing")
+    play.add_argument("in_bag")
+    play.add_argument("--rate", type=float, default=1.0)
+    play.add_argument("--loop", action="store_true")
+    record = commands.add_parser("record", help="record topics to an MCAP bag until Ctrl-C")
+    record.add_argument("out_bag")
+    record.add_argument("topics", nargs="+")
+    args, ros_args = parser.parse_known_args(argv)
     try:
+        if args.command in ("play", "record"):
+            return _live(args, ros_args)
         if args.command == "generate":
             for path in write_demo_bags(args.directory):
                 print(f"wrote {path}")
@@ -63,6 +72,54 @@ def main(argv: list[str] | None = None) -> int:
     except (BagError, ValueError) as error:
         print(f"ridepsd-bag: error: {error}", file=sys.stderr)
         return 2
+
+
+def _live(args, ros_args) -> int:
+    import time
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    from .replay import BagPlayer, BagRecorder
+
+    rclpy.init(args=["ridepsd-bag", *ros_args])
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        if args.command == "play":
+            node = BagPlayer(args.in_bag, rate=args.rate, loop=args.loop)
+            executor.add_node(node)
+            while not node.done:
+                node.step()
+                executor.spin_once(timeout_sec=min(0.05, node.wait_s()))
+            print(f"published {node.published} messages")
+        else:
+            probe = rclpy.create_node("ridepsd_bag_probe")
+            types, end = {}, time.monotonic() + 5.0
+            while time.monotonic() < end and len(types) < len(args.topics):
+                executor.spin_once(timeout_sec=0.1)
+                known = dict(probe.get_topic_names_and_types())
+                types = {t: known[t][0] for t in args.topics if t in known}
+            probe.destroy_node()
+            missing = sorted(set(args.topics) - set(types))
+            if missing:
+                raise BagError(f"no publisher found for {missing} within 5 s")
+            node = BagRecorder(args.out_bag, types)
+            executor.add_node(node)
+            try:
+                while rclpy.ok():
+                    executor.spin_once(timeout_sec=0.1)
+            finally:
+                node.close()
+                print(f"recorded {node.count} messages to {args.out_bag}")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
 
 
 if __name__ == "__main__":
