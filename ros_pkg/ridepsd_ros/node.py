@@ -136,8 +136,9 @@ class RideMonitorNode(Node):
         self.std_pub = self.create_publisher(Float64MultiArray, "~/std", 10)
         self.std_pubs = {c: self.create_publisher(Float64, f"~/std/{c}", 10) for c in self.channels}
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Float64, "speed", self._on_speed, 10)
-        self.create_subscription(UInt8, "track_class", self._on_class, 10)
+        # deep enough for bursts: a 10x burst of speeds must not lose a message
+        self.create_subscription(Float64, "speed", self._on_speed, 100)
+        self.create_subscription(UInt8, "track_class", self._on_class, 100)
         self.frequency_pub.publish(messages.frequencies_message(self.predictor.frequencies_hz))
 
         self.last_result = None
