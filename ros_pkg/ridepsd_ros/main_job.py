@@ -66,20 +66,21 @@ def run(bag, out_dir, predictor: Predictor, rate: float = 10.0, stream=None) -> 
             level["text"] = _LEVELS.get(message.status[0].level[0], "?")
 
         def on_std(message: Float64MultiArray) -> None:
-            decision = node.last_decision
+            # updates arrive in the order the node published them
+            speed, track_class = node.publications[len(analysis.rows)]
             stds = dict(zip(channels, message.data, strict=True))
             bag_time = (player.messages[player.index - 1][2] - player.start_stamp) * 1e-9
             row = {
                 "time_s": bag_time,
-                "speed_mps": decision.speed_mps,
-                "track_class": decision.track_class,
+                "speed_mps": speed,
+                "track_class": track_class,
                 **{f"{c}_std_mean": v for c, v in stds.items()},
             }
             analysis.rows.append(row)
             shown = "  ".join(f"{c} {stds[c]:.4g}" for c in _SUMMARY if c in stds)
             stream.write(
-                f"t {bag_time:7.1f} s  {3.6 * decision.speed_mps:6.1f} km/h  class "
-                f"{decision.track_class}  {shown}  diag {level['text']}\n"
+                f"t {bag_time:7.1f} s  {3.6 * speed:6.1f} km/h  class "
+                f"{track_class}  {shown}  diag {level['text']}\n"
             )
 
         listener.create_subscription(Float64MultiArray, "/ride_monitor/std", on_std, 100)

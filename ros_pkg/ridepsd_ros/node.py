@@ -143,6 +143,7 @@ class RideMonitorNode(Node):
 
         self.last_result = None
         self.last_decision = None
+        self.publications: list[tuple[float, int]] = []  # (speed, class) of each update
         self.progress = (0, 0)
         self._stop = threading.Event()
         self._worker = threading.Thread(
@@ -265,6 +266,7 @@ class RideMonitorNode(Node):
             self.get_logger().info(str(error), throttle_duration_sec=5.0)
             return
         self.last_result = result
+        self.publications.append((decision.speed_mps, decision.track_class))
         for channel in self.channels:
             self.psd_pubs[channel].publish(messages.psd_message(result, channel))
         self.std_pub.publish(messages.std_message(result, self.channels))
