@@ -130,3 +130,22 @@ def test_a_wrong_message_type_is_named(predictor, tmp_path):
             writer.write(connection, 1, TYPESTORE.serialize_cdr(message, FLOAT64))
     with pytest.raises(BagError, match="'/track_class' is std_msgs/msg/Float64"):
         analyze_bag(path, tmp_path / "out", predictor)
+
+
+def test_a_sqlite3_bag_recorded_elsewhere_is_analysed_like_mcap(input_bag, predictor, tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    sqlite = tmp_path / "sqlite"
+    with (
+        AnyReader([input_bag], default_typestore=TYPESTORE) as reader,
+        Writer(sqlite, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer,
+    ):
+        out = {
+            c.topic: writer.add_connection(c.topic, c.msgtype, typestore=TYPESTORE)
+            for c in reader.connections
+        }
+        for connection, stamp, raw in reader.messages():
+            writer.write(out[connection.topic], stamp, raw)
+    a = analyze_bag(input_bag, tmp_path / "from_mcap", predictor)
+    b = analyze_bag(sqlite, tmp_path / "from_sqlite", predictor)
+    assert a.rows == b.rows and a.counts == b.counts

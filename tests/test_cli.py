@@ -160,3 +160,10 @@ def test_sweep_writes_figures_7_to_9_and_std_against_speed(tmp_path, capsys):
 def test_precompute_refuses_a_bad_speed_grid(capsys):
     assert main(["precompute", "--speeds", "40:20:5"]) == 2
     assert "start:stop:step" in capsys.readouterr().err
+
+
+def test_ridepsd_bag_reaches_the_ros_package_bag_tools(tmp_path, capsys):
+    pytest.importorskip("rosbags")
+    assert main(["bag", "generate", str(tmp_path)]) == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"run_a", "awkward_b"}
+    assert "wrote" in capsys.readouterr().out

@@ -42,3 +42,71 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     )
     assert (tmp_path / "out" / "std.png").read_bytes()[:4] == b"\x89PNG"
     assert "km/h  class" in capsys.readouterr().out
+
+
+def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_path):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from ridepsd.monitor import MonitorSettings
+    from ridepsd_ros.bags import analyze_bag
+    from ridepsd_ros.node import RideMonitorNode
+    from ridepsd_ros.replay import BagPlayer, BagRecorder
+
+    bag = tmp_path / "drive"
+    t = np.arange(0.0, 8.0, 0.1)
+    speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
+    speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 10.0)]
+    _write(bag, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
+    predictor = Predictor(params, SMALL, cache_dir=tmp_path / "cache").prepare()
+    # no rate limit: the decisions then do not depend on which clock the node runs on
+    settings = MonitorSettings(max_rate_hz=1000.0, grid_mps=(100 / 3.6, 120 / 3.6))
+    topics = {
+        "/ride_monitor/std": "std_msgs/msg/Float64MultiArray",
+        "/ride_monitor/psd/sleeper1_acc": "std_msgs/msg/Float64MultiArray",
+    }
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = RideMonitorNode(
+            predictor=predictor,
+            context=context,
+            parameter_overrides=[Parameter("max_rate_hz", value=1000.0)],
+        )
+        recorder = BagRecorder(tmp_path / "live", topics, context=context)
+        player = BagPlayer(bag, rate=10.0, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        for member in (node, recorder, player):
+            executor.add_node(member)
+        while not all(p.get_subscription_count() for p in player.publishers_.values()):
+            executor.spin_once(timeout_sec=0.02)
+        while not player.done:
+            player.step()
+            executor.spin_once(timeout_sec=min(0.01, player.wait_s()))
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.02)
+        recorder.close()
+        node.shutdown()
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+    analyze_bag(bag, tmp_path / "offline", predictor, settings=settings)
+
+    def messages(path):
+        with AnyReader([path], default_typestore=TYPESTORE) as reader:
+            chosen = [c for c in reader.connections if c.topic in topics]
+            return [
+                (c.topic, np.asarray(reader.deserialize(raw, c.msgtype).data))
+                for c, _, raw in reader.messages(connections=chosen)
+            ]
+
+    live, offline = messages(tmp_path / "live"), messages(tmp_path / "offline")
+    assert len(live) == len(offline) > 10
+    for topic in topics:
+        a = [d for name, d in live if name == topic]
+        b = [d for name, d in offline if name == topic]
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)  # same numbers, same order

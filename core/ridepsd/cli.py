@@ -269,8 +269,24 @@ def _validate_montecarlo(args, params) -> int:
     return 0
 
 
+def _plugin(name: str):
+    """A subcommand another installed package provides (entry point group
+    ``ridepsd.commands``); the core knows nothing of it beyond its name."""
+    from importlib.metadata import entry_points
+
+    for entry in entry_points(group="ridepsd.commands"):
+        if entry.name == name:
+            return entry.load()
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ridepsd`` console script; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and not argv[0].startswith("-"):
+        command = _plugin(argv[0])
+        if command is not None:
+            return command(argv[1:])
     args = _build_parser().parse_args(argv)
     try:
         handler = {

@@ -1,4 +1,4 @@
-"""``ridepsd-bag``: write the demo bags, analyse a bag offline.
+"""``ridepsd bag`` (also ``ridepsd-bag``): bag tools.
 
 ridepsd-bag generate DIR
 ridepsd-bag analyze IN_BAG --out OUT_BAG [--speed-topic /speed] [--class-topic /track_class]
@@ -18,7 +18,7 @@ __all__ = ["main"]
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ridepsd-bag``; returns the exit code."""
-    parser = argparse.ArgumentParser(prog="ridepsd-bag", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="ridepsd bag", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     generate = commands.add_parser("generate", help="write the demo bags run_a and awkward_b")
     generate.add_argument("directory")
