@@ -1,6 +1,7 @@
 """The main job: a recorded bag through the live node, outputs recorded and plotted."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,7 +45,8 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     assert "km/h  class" in capsys.readouterr().out
 
 
-def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_path):
+@pytest.mark.parametrize("which", ["synthetic", "awkward_b"])
+def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_path, which):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -54,14 +56,24 @@ def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_
     from ridepsd_ros.node import RideMonitorNode
     from ridepsd_ros.replay import BagPlayer, BagRecorder
 
-    bag = tmp_path / "drive"
-    t = np.arange(0.0, 8.0, 0.1)
-    speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
-    speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 10.0)]
-    _write(bag, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
-    predictor = Predictor(params, SMALL, cache_dir=tmp_path / "cache").prepare()
-    # no rate limit: the decisions then do not depend on which clock the node runs on
-    settings = MonitorSettings(max_rate_hz=1000.0, grid_mps=(100 / 3.6, 120 / 3.6))
+    if which == "awkward_b":
+        bag = Path(__file__).resolve().parent.parent / "bags" / "awkward_b"
+    else:
+        bag = tmp_path / "drive"
+        t = np.arange(0.0, 8.0, 0.1)
+        speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
+        speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 10.0)]
+        _write(bag, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
+    grid = PredictorConfig(
+        speeds_kmh=tuple(float(v) for v in range(100, 140, 5)),
+        solver="harmonic",
+        n_log=120,
+        f_max_hz=200.0,
+    )
+    predictor = Predictor(params, grid, cache_dir=tmp_path / "cache").prepare(jobs=2)
+    # No rate limit: the decisions then do not depend on which clock the node runs on
+    # (live, its clock is wall time of a 10x replay; offline, the bag stamps).
+    settings = MonitorSettings(max_rate_hz=1000.0, grid_mps=(100 / 3.6, 135 / 3.6))
     topics = {
         "/ride_monitor/std": "std_msgs/msg/Float64MultiArray",
         "/ride_monitor/psd/sleeper1_acc": "std_msgs/msg/Float64MultiArray",
