@@ -45,35 +45,33 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     assert "km/h  class" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("which", ["synthetic", "awkward_b"])
-def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_path, which):
+@pytest.fixture(scope="module")
+def wide_predictor(params, tmp_path_factory):
+    """The default 20-400 km/h speed grid on a light frequency grid (fast to compute)."""
+    config = PredictorConfig(solver="harmonic", n_log=120, f_max_hz=200.0)
+    return Predictor(params, config, cache_dir=tmp_path_factory.mktemp("wide")).prepare(jobs=2)
+
+
+@pytest.mark.parametrize("which", ["run_a", "awkward_b", "synthetic"])
+def test_live_replay_and_offline_analysis_publish_the_same_messages(
+    wide_predictor, tmp_path, which
+):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from ridepsd.monitor import MonitorSettings
     from ridepsd_ros.bags import analyze_bag
     from ridepsd_ros.node import RideMonitorNode
     from ridepsd_ros.replay import BagPlayer, BagRecorder
 
-    if which == "awkward_b":
-        bag = Path(__file__).resolve().parent.parent / "bags" / "awkward_b"
-    else:
+    if which == "synthetic":
         bag = tmp_path / "drive"
         t = np.arange(0.0, 8.0, 0.1)
         speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
-        speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 10.0)]
+        speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 1.0)]
         _write(bag, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
-    grid = PredictorConfig(
-        speeds_kmh=tuple(float(v) for v in range(100, 140, 5)),
-        solver="harmonic",
-        n_log=120,
-        f_max_hz=200.0,
-    )
-    predictor = Predictor(params, grid, cache_dir=tmp_path / "cache").prepare(jobs=2)
-    # No rate limit: the decisions then do not depend on which clock the node runs on
-    # (live, its clock is wall time of a 10x replay; offline, the bag stamps).
-    settings = MonitorSettings(max_rate_hz=1000.0, grid_mps=(100 / 3.6, 135 / 3.6))
+    else:
+        bag = Path(__file__).resolve().parent.parent / "bags" / which
     topics = {
         "/ride_monitor/std": "std_msgs/msg/Float64MultiArray",
         "/ride_monitor/psd/sleeper1_acc": "std_msgs/msg/Float64MultiArray",
@@ -82,21 +80,40 @@ def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
+        # the node runs on bag time (sim time from the player's /clock), like the
+        # offline analysis, so even the rate limit decides the same
         node = RideMonitorNode(
-            predictor=predictor,
+            predictor=wide_predictor,
             context=context,
-            parameter_overrides=[Parameter("max_rate_hz", value=1000.0)],
+            parameter_overrides=[Parameter("use_sim_time", value=True)],
         )
         recorder = BagRecorder(tmp_path / "live", topics, context=context)
-        player = BagPlayer(bag, rate=10.0, context=context)
         executor = SingleThreadedExecutor(context=context)
+
+        def until_node_sees(stamp):
+            while node.get_clock().now().nanoseconds < stamp:
+                executor.spin_once(timeout_sec=0.01)
+
+        def until_node_handled(count):
+            counts = node.monitor.counts
+            while counts["speed_messages"] + counts["class_messages"] < count:
+                executor.spin_once(timeout_sec=0.01)
+
+        # lock-step: every message is handled, on its own bag time, before the next one
+        player = BagPlayer(
+            bag,
+            rate=1000.0,
+            after_clock=until_node_sees,
+            after_message=until_node_handled,
+            context=context,
+        )
         for member in (node, recorder, player):
             executor.add_node(member)
         while not all(p.get_subscription_count() for p in player.publishers_.values()):
             executor.spin_once(timeout_sec=0.02)
         while not player.done:
             player.step()
-            executor.spin_once(timeout_sec=min(0.01, player.wait_s()))
+            executor.spin_once(timeout_sec=0.005)
         for _ in range(50):
             executor.spin_once(timeout_sec=0.02)
         recorder.close()
@@ -104,7 +121,7 @@ def test_live_replay_and_offline_analysis_publish_the_same_messages(params, tmp_
         executor.shutdown()
     finally:
         rclpy.shutdown(context=context)
-    analyze_bag(bag, tmp_path / "offline", predictor, settings=settings)
+    analyze_bag(bag, tmp_path / "offline", wide_predictor)
 
     def messages(path):
         with AnyReader([path], default_typestore=TYPESTORE) as reader:

@@ -188,7 +188,9 @@ def test_updates_faster_than_the_rate_limit_are_held_and_counted(harness):
     harness.speed.publish(Float64(data=115 / 3.6))  # within 0.5 s of the last publication
     assert harness.spin_until(lambda: harness.node.monitor.counts["rate_limited"] >= 1)
     assert len(harness.received["std"]) == 1
-    # the pending change is published once the interval has passed
+    # the pending change goes out with the next input after the interval
+    harness.spin_for(0.6)
+    harness.track_class.publish(UInt8(data=6))
     assert harness.spin_until(lambda: len(harness.received["std"]) == 2, timeout_s=3.0)
 
 

@@ -11,7 +11,9 @@ remappable):
   ``~/std/<channel>`` (Float64), ``/diagnostics`` (diagnostic_msgs/DiagnosticArray).
 
 The predictor's missing grid speeds are computed in a background thread (which starts
-worker processes); the node answers as soon as the speeds it needs are ready.
+worker processes); the node answers as soon as the speeds it needs are ready. Decisions
+are made only when a message arrives (a rate-limited change goes out with the next
+input), exactly as in offline bag analysis, which therefore reproduces the node's output.
 """
 
 from __future__ import annotations
@@ -153,9 +155,6 @@ class RideMonitorNode(Node):
         self._diagnostics_timer = self.create_timer(
             1.0 / self.get_parameter("diagnostics_rate_hz").value, self._publish_diagnostics
         )
-        self._poll_timer = self.create_timer(
-            1.0 / self.get_parameter("max_rate_hz").value, self._poll
-        )
 
     # ---- set-up -------------------------------------------------------------------
     def _build_predictor(self) -> Predictor:
@@ -239,13 +238,6 @@ class RideMonitorNode(Node):
     def _on_class(self, message: UInt8) -> None:
         with self._lock:
             self._act(self.monitor.on_class(self._now_s(), int(message.data)))
-
-    def _poll(self) -> None:
-        with self._lock:
-            if self.monitor.speed_mps is not None and self.monitor.track_class is not None:
-                decision = self.monitor.poll(self._now_s())
-                if decision.publish:
-                    self._act(decision)
 
     def _act(self, decision) -> None:
         self.last_decision = decision

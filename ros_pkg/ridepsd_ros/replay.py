@@ -33,8 +33,21 @@ class BagPlayer(Node):
     """Publishes a bag: call :meth:`step` repeatedly (it publishes what is due) until
     :attr:`done`. ``rate`` > 1 plays faster; ``loop`` starts again at the end."""
 
-    def __init__(self, bag: str | Path, rate: float = 1.0, loop: bool = False, **kwargs):
+    def __init__(
+        self,
+        bag: str | Path,
+        rate: float = 1.0,
+        loop: bool = False,
+        after_clock=None,
+        after_message=None,
+        **kwargs,
+    ):
         super().__init__("bag_player", **kwargs)
+        # Lock-step hooks for tests and tools: after_clock(stamp_ns) runs after each /clock
+        # message, before the message it announces (spin until a sim-time node has seen
+        # the time); after_message(count) after each message (spin until it was handled).
+        self.after_clock = after_clock
+        self.after_message = after_message
         if not rate > 0:
             raise ValueError(f"rate = {rate!r}: must be > 0")
         try:
@@ -78,9 +91,13 @@ class BagPlayer(Node):
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
             self.clock.publish(clock)
+            if self.after_clock is not None:
+                self.after_clock(stamp)
             self.publishers_[topic].publish(raw)
             self.index += 1
             count += 1
+            if self.after_message is not None:
+                self.after_message(self.published + count)
         if self.loop and self.index >= len(self.messages):
             self.index, self.start_wall = 0, None
         self.published += count
