@@ -30,6 +30,7 @@ __all__ = [
     "SOLVERS",
     "UnitSpectrumResponse",
     "moving_period_matrices",
+    "moving_unit_response",
     "predict_moving",
     "pseudo_responses",
     "steps_per_period",
@@ -176,6 +177,45 @@ def moving_period_matrices(
 SOLVERS = ("period", "harmonic")
 
 
+def moving_unit_response(
+    params: ModelParameters,
+    speed_mps: float,
+    frequencies_hz: np.ndarray,
+    solver: str = "period",
+    m: int = 20,
+    steps: int | None = None,
+    steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE,
+    n_samples: int = DEFAULT_SAMPLES,
+    channels: tuple[str, ...] = tuple(CHANNELS),
+    ring_layout: str = "per_bogie",
+    harmonics: int | None = None,
+) -> tuple[UnitSpectrumResponse, dict]:
+    """Unit-spectrum responses of either solver, and the settings that produced them."""
+    if solver not in SOLVERS:
+        raise ValueError(f"solver = {solver!r}; allowed: {', '.join(SOLVERS)}")
+    settings = {"solver": solver, "m": m, "n_samples": n_samples}
+    if solver == "harmonic":
+        from .harmonic import DEFAULT_HARMONICS, harmonic_model, harmonic_unit_spectrum_response
+
+        k = DEFAULT_HARMONICS if harmonics is None else harmonics
+        model = harmonic_model(params, speed_mps, m=m, harmonics=k)
+        settings["harmonics"] = k
+        return harmonic_unit_spectrum_response(model, frequencies_hz, channels, n_samples), settings
+    matrices = moving_period_matrices(
+        params,
+        speed_mps,
+        float(np.max(frequencies_hz)),
+        m,
+        steps,
+        steps_per_cycle,
+        n_samples,
+        channels,
+        ring_layout,
+    )
+    settings.update(steps=matrices.steps, ring_layout=ring_layout)
+    return unit_spectrum_response(matrices, frequencies_hz), settings
+
+
 def predict_moving(
     params: ModelParameters,
     speed_mps: float,
@@ -199,34 +239,23 @@ def predict_moving(
     and ``std`` are at t = 0 (wheel 1 above a sleeper); ``period_std`` holds the period
     mean, minimum and maximum.
     """
-    if solver not in SOLVERS:
-        raise ValueError(f"solver = {solver!r}; allowed: {', '.join(SOLVERS)}")
     if frequencies_hz is None:
         frequencies_hz = spectrum_grid(speed_mps, params.track.sleeper_spacing_m, spectrum)
     frequencies_hz = np.asarray(frequencies_hz, dtype=float)
     names = tuple(channels) if channels is not None else tuple(CHANNELS)
-    settings = {"solver": solver, "m": m, "n_samples": n_samples}
-    if solver == "harmonic":
-        from .harmonic import DEFAULT_HARMONICS, harmonic_model, harmonic_unit_spectrum_response
-
-        k = DEFAULT_HARMONICS if harmonics is None else harmonics
-        model = harmonic_model(params, speed_mps, m=m, harmonics=k)
-        response = harmonic_unit_spectrum_response(model, frequencies_hz, names, n_samples)
-        settings["harmonics"] = k
-    else:
-        matrices = moving_period_matrices(
-            params,
-            speed_mps,
-            float(frequencies_hz.max()),
-            m,
-            steps,
-            steps_per_cycle,
-            n_samples,
-            names,
-            ring_layout,
-        )
-        response = unit_spectrum_response(matrices, frequencies_hz)
-        settings.update(steps=matrices.steps, ring_layout=ring_layout)
+    response, settings = moving_unit_response(
+        params,
+        speed_mps,
+        frequencies_hz,
+        solver,
+        m,
+        steps,
+        steps_per_cycle,
+        n_samples,
+        names,
+        ring_layout,
+        harmonics,
+    )
     settings.update(
         band_hz=[float(frequencies_hz[0]), float(frequencies_hz[-1])],
         n_freq=int(frequencies_hz.size),

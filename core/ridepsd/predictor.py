@@ -37,7 +37,7 @@ from .cache import ResponseCache, cache_key, default_cache_dir
 from .channels import CHANNELS
 from .grids import P2_BAND_HZ, P2_BAND_STEP_HZ, frequency_grid
 from .params import ModelParameters, default_parameters
-from .pem import DEFAULT_SAMPLES, DEFAULT_STEPS_PER_CYCLE, SOLVERS
+from .pem import DEFAULT_SAMPLES, DEFAULT_STEPS_PER_CYCLE, SOLVERS, moving_unit_response
 from .progress import ProgressBar
 from .result import SpectralResult, period_channel_spectra
 from .spectra import TrackSpectrum, spectrum_by_name
@@ -131,26 +131,17 @@ def _compute(params: ModelParameters, config: PredictorConfig, speed_mps: float)
 
 
 def _unit_gain(params, config, speed_mps, frequencies):
-    if config.solver == "harmonic":
-        from .harmonic import harmonic_model, harmonic_unit_spectrum_response
-
-        model = harmonic_model(params, speed_mps, m=config.m, harmonics=config.harmonics)
-        response = harmonic_unit_spectrum_response(
-            model, frequencies, config.channels, config.n_samples
-        )
-    else:
-        from .pem import moving_period_matrices, unit_spectrum_response
-
-        matrices = moving_period_matrices(
-            params,
-            speed_mps,
-            float(frequencies.max()),
-            m=config.m,
-            steps_per_cycle=config.steps_per_cycle,
-            n_samples=config.n_samples,
-            channels=config.channels,
-        )
-        response = unit_spectrum_response(matrices, frequencies)
+    response, _ = moving_unit_response(
+        params,
+        speed_mps,
+        frequencies,
+        solver=config.solver,
+        m=config.m,
+        steps_per_cycle=config.steps_per_cycle,
+        n_samples=config.n_samples,
+        channels=config.channels,
+        harmonics=config.harmonics,
+    )
     return response.gain
 
 
