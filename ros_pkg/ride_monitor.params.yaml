@@ -3,7 +3,7 @@
 ride_monitor:
   ros__parameters:
     params_file: ""            # vehicle/track TOML; empty: the paper's Tables 1-2
-    speeds_kmh: "20:400:5"     # predictor speed grid, km/h
+    speeds_kmh: "20:80:1,82.5:150:2.5,155:400:5"   # predictor speed grid, km/h
     solver: "harmonic"         # or "period" (the paper's method)
     spectrum: "fra"            # FRA class from the track_class topic + short wave
     cache_dir: ""              # empty: ~/.cache/ridepsd

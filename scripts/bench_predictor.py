@@ -17,13 +17,13 @@ import time
 import numpy as np
 
 from ridepsd.params import default_parameters
-from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--solver", default="period", choices=["period", "harmonic"])
-    parser.add_argument("--speeds", default="20:400:5")
+    parser.add_argument("--speeds", default=DEFAULT_SPEEDS)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--queries", type=int, default=2000)
     args = parser.parse_args()

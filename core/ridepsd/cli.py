@@ -13,6 +13,7 @@ from pathlib import Path
 from . import __version__
 from .grids import frequency_grid
 from .params import ParameterError, default_parameters, load_parameters
+from .predictor import DEFAULT_SPEEDS
 from .spectra import spectrum_by_name, spectrum_names
 
 __all__ = ["main"]
@@ -83,8 +84,8 @@ def _build_parser() -> argparse.ArgumentParser:
         sub = commands.add_parser(name, help=text)
         sub.add_argument(
             "--speeds",
-            default="20:400:5",
-            help="km/h, 'start:stop:step' or 'v1,v2,...' (default 20:400:5)",
+            default=DEFAULT_SPEEDS,
+            help=f"km/h, 'start:stop:step' pieces or speeds (default {DEFAULT_SPEEDS})",
         )
         sub.add_argument("--solver", choices=["period", "harmonic"], default="period")
         sub.add_argument(

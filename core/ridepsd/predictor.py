@@ -42,23 +42,38 @@ from .progress import ProgressBar
 from .result import SpectralResult, period_channel_spectra
 from .spectra import TrackSpectrum, spectrum_by_name
 
-__all__ = ["Predictor", "PredictorConfig", "default_jobs", "exact_result", "speed_grid_kmh"]
+__all__ = [
+    "DEFAULT_SPEEDS",
+    "Predictor",
+    "PredictorConfig",
+    "default_jobs",
+    "exact_result",
+    "speed_grid_kmh",
+]
+
+
+DEFAULT_SPEEDS = "20:80:1,82.5:150:2.5,155:400:5"
 
 
 def speed_grid_kmh(text: str) -> tuple[float, ...]:
-    """Speeds from ``'start:stop:step'`` (km/h, stop included) or ``'80,160,250'``."""
+    """Speeds in km/h from ``'start:stop:step'`` (stop included), ``'80,160,250'``, or
+    comma-separated pieces of both (``'20:80:1,82.5:150:2.5,155:400:5'``)."""
+    speeds = []
     try:
-        if ":" in text:
-            start, stop, step = (float(x) for x in text.split(":"))
-            if step <= 0 or stop < start:
-                raise ValueError
-            count = round((stop - start) / step) + 1
-            return tuple(float(start + i * step) for i in range(count))
-        return tuple(sorted(float(x) for x in text.split(",")))
+        for piece in text.split(","):
+            if ":" in piece:
+                start, stop, step = (float(x) for x in piece.split(":"))
+                if step <= 0 or stop < start:
+                    raise ValueError
+                count = round((stop - start) / step) + 1
+                speeds += [float(start + i * step) for i in range(count)]
+            else:
+                speeds.append(float(piece))
     except ValueError:
         raise ValueError(
             f"speed grid {text!r}: expected 'start:stop:step' or 'v1,v2,...' in km/h"
         ) from None
+    return tuple(sorted(set(speeds)))
 
 
 @dataclass(frozen=True)
@@ -68,7 +83,7 @@ class PredictorConfig:
     Speeds in km/h (at the edge, like the CLI); band in Hz.
     """
 
-    speeds_kmh: tuple[float, ...] = speed_grid_kmh("20:400:5")
+    speeds_kmh: tuple[float, ...] = speed_grid_kmh(DEFAULT_SPEEDS)
     f_min_hz: float = 0.5
     f_max_hz: float = 2000.0
     n_log: int = 1200

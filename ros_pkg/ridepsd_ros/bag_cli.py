@@ -2,7 +2,7 @@
 
 ridepsd-bag generate DIR
 ridepsd-bag analyze IN_BAG --out OUT_BAG [--speed-topic /speed] [--class-topic /track_class]
-                    [--solver period|harmonic] [--speeds 20:400:5] [--cache-dir DIR]
+                    [--solver period|harmonic] [--speeds SPEEDS] [--cache-dir DIR]
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+
+from ridepsd.predictor import DEFAULT_SPEEDS
 
 from .bags import BagError, analyze_bag, plot_analysis, write_demo_bags
 
@@ -29,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     analyze.add_argument("--class-topic", default="/track_class")
     analyze.add_argument("--spectrum", default="fra", help="'fra', 'fra_only' or a name")
     analyze.add_argument("--solver", choices=["period", "harmonic"], default="period")
-    analyze.add_argument("--speeds", default="20:400:5", help="predictor speed grid, km/h")
+    analyze.add_argument("--speeds", default=DEFAULT_SPEEDS, help="predictor speed grid, km/h")
     analyze.add_argument("--cache-dir")
     analyze.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     play = commands.add_parser("play", help="publish a bag with its original timing")

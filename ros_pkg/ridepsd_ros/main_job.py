@@ -25,7 +25,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64MultiArray
 
 from ridepsd.params import default_parameters
-from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 from .bags import Analysis, plot_analysis
 from .node import RideMonitorNode
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="out/main_job")
     parser.add_argument("--rate", type=float, default=10.0, help="replay speed-up")
     parser.add_argument("--solver", choices=["period", "harmonic"], default="harmonic")
-    parser.add_argument("--speeds", default="20:400:5", help="predictor grid, km/h")
+    parser.add_argument("--speeds", default=DEFAULT_SPEEDS, help="predictor grid, km/h")
     parser.add_argument("--cache-dir")
     args = parser.parse_args(argv)
     start = time.perf_counter()

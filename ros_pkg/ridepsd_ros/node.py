@@ -37,7 +37,7 @@ from std_msgs.msg import Float64, Float64MultiArray, UInt8
 from ridepsd.channels import CHANNELS
 from ridepsd.monitor import Monitor, MonitorSettings
 from ridepsd.params import default_parameters, load_parameters
-from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 from ridepsd.spectra import spectrum_by_name
 
 from . import messages
@@ -46,7 +46,7 @@ __all__ = ["RideMonitorNode", "main"]
 
 _READ_ONLY = {
     "params_file": ("", "vehicle/track parameter file (TOML); empty: the paper's"),
-    "speeds_kmh": ("20:400:5", "speed grid in km/h, 'start:stop:step' or 'v1,v2,...'"),
+    "speeds_kmh": (DEFAULT_SPEEDS, "speed grid in km/h: 'start:stop:step' pieces or speeds"),
     "solver": ("period", "moving-vehicle solver: 'period' (paper) or 'harmonic'"),
     "spectrum": ("fra", "'fra' (class + short wave), 'fra_only', or a spectrum name"),
     "cache_dir": ("", "predictor cache folder; empty: the user's cache dir"),
