@@ -5,7 +5,7 @@ result (parameters, speed, frequency grid, solver settings, channels, code versi
 Writes are atomic (a temporary file in the same folder, flushed, then ``os.replace``), so
 two processes filling the same cache never leave a half-written file: the last complete
 write wins and both are identical. Every load is verified (readable, the stored key
-equals the expected key, shapes agree, SHA-256 of the data matches); anything else is
+equals the expected key, shapes agree, CRC-32 of the data matches); anything else is
 reported through the ``warn`` callback, removed and treated as missing.
 """
 
@@ -15,6 +15,7 @@ import hashlib
 import json
 import os
 import tempfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +40,14 @@ def cache_key(fields: dict) -> str:
 
 
 def _checksum(arrays: dict[str, np.ndarray]) -> str:
-    digest = hashlib.sha256()
+    """CRC-32 of names, dtypes, shapes and data (an integrity check, computed without
+    copying the arrays; the cache key itself is SHA-256)."""
+    crc = 0
     for name in sorted(arrays):
         array = np.ascontiguousarray(arrays[name])
-        digest.update(name.encode())
-        digest.update(str(array.dtype).encode() + str(array.shape).encode())
-        digest.update(array.tobytes())
-    return digest.hexdigest()
+        crc = zlib.crc32(f"{name}|{array.dtype}|{array.shape}".encode(), crc)
+        crc = zlib.crc32(memoryview(array).cast("B"), crc)
+    return f"crc32:{crc:08x}"
 
 
 class ResponseCache:
