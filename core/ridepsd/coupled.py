@@ -34,6 +34,7 @@ Ring layouts (``ring_layout``):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -136,7 +137,6 @@ class CoupledSystem:
     basis: RealRingBasis
     observed_rings: tuple
     wheel_positions_cells: tuple
-    ring_origins: tuple
     wheel_lags_s: np.ndarray
     ring_layout: str
 
@@ -172,6 +172,11 @@ class CoupledSystem:
                 out[rows] = self.ring_shift @ x[rows]
         return out
 
+    @cached_property
+    def _dense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """1 / diag(M), K0 and C as dense arrays (for the output operators)."""
+        return 1.0 / np.diag(self.mass.dense()), self.stiffness.dense(), self.damping.dense()
+
     def output_operator(self, k: int, channels: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Outputs at instant k: ``y = O @ (u, u') + D @ g`` (accelerations from eq. 35).
 
@@ -180,9 +185,7 @@ class CoupledSystem:
         n = self.n_dof
         k_h = self.contact_stiffness_n_per_m
         alpha, beta = self.alpha[k], self.beta[k]
-        inverse_mass = 1.0 / np.diag(self.mass.dense())
-        stiffness = self.stiffness.dense()
-        damping = self.damping.dense()
+        inverse_mass, stiffness, damping = self._dense
         o = np.zeros((len(channels), 2 * n))
         d = np.zeros((len(channels), 4))
         for row, name in enumerate(channels):
@@ -296,7 +299,6 @@ def coupled_system(
         basis=basis,
         observed_rings=observed,
         wheel_positions_cells=positions,
-        ring_origins=origins,
         wheel_lags_s=wheels.time_lags_s(speed_mps),
         ring_layout=ring_layout,
     )

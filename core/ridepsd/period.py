@@ -29,7 +29,7 @@ can be saved (:meth:`PeriodMatrices.save`) and loaded (:meth:`PeriodMatrices.loa
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -158,41 +158,22 @@ class PeriodMatrices:
         )
 
     def save(self, path: str | Path) -> None:
-        """Write to an ``.npz`` file."""
-        np.savez(
-            path,
-            speed_mps=self.speed_mps,
-            period_s=self.period_s,
-            steps=self.steps,
-            channels=np.array(self.channels),
-            sample_steps=self.sample_steps,
-            wheel_lags_s=self.wheel_lags_s,
-            balance=self.balance,
-            schur_t=self.schur_t,
-            schur_u=self.schur_u,
-            load_state=self.load_state,
-            output_state=self.output_state,
-            output_load=self.output_load,
-        )
+        """Write to an ``.npz`` file (every field but the timings)."""
+        np.savez(path, **{name: getattr(self, name) for name in _STORED})
 
     @classmethod
     def load(cls, path: str | Path) -> PeriodMatrices:
         """Read what :meth:`save` wrote."""
         with np.load(path, allow_pickle=False) as data:
-            return cls(
-                speed_mps=float(data["speed_mps"]),
-                period_s=float(data["period_s"]),
-                steps=int(data["steps"]),
-                channels=tuple(str(c) for c in data["channels"]),
-                sample_steps=data["sample_steps"],
-                wheel_lags_s=data["wheel_lags_s"],
-                balance=data["balance"],
-                schur_t=data["schur_t"],
-                schur_u=data["schur_u"],
-                load_state=data["load_state"],
-                output_state=data["output_state"],
-                output_load=data["output_load"],
-            )
+            values = {name: data[name] for name in _STORED}
+        values["speed_mps"] = float(values["speed_mps"])
+        values["period_s"] = float(values["period_s"])
+        values["steps"] = int(values["steps"])
+        values["channels"] = tuple(str(c) for c in values["channels"])
+        return cls(**values)
+
+
+_STORED = tuple(f.name for f in fields(PeriodMatrices) if f.name != "timings_s")
 
 
 def period_matrices(

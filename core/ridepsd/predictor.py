@@ -26,7 +26,6 @@ extrapolation); everywhere the same rule applies.
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -46,7 +45,6 @@ __all__ = [
     "DEFAULT_SPEEDS",
     "Predictor",
     "PredictorConfig",
-    "default_jobs",
     "exact_result",
     "speed_grid_kmh",
 ]
@@ -452,11 +450,6 @@ def _spectrum(spectrum) -> TrackSpectrum:
             raise ValueError(f"track class {spectrum!r}: FRA classes are 1..6")
         return spectrum_by_name(f"fra{int(spectrum)}")
     return spectrum_by_name(str(spectrum))
-
-
-def default_jobs() -> int:
-    """Worker processes for precomputation: the machine's cores."""
-    return os.cpu_count() or 1
 
 
 def exact_result(params, config: PredictorConfig, speed_mps: float, spectrum) -> SpectralResult:

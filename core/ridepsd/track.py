@@ -243,11 +243,6 @@ class FloquetTrack:
         """Number of propagation constants (cells of the equivalent ring)."""
         return self.theta.size
 
-    @property
-    def n_modal(self) -> int:
-        """Number of modal coordinates, 4 m."""
-        return self.cell_basis.shape[0] * self.cell_basis.shape[2]
-
     def load_vector(self, zeta: float) -> np.ndarray:
         """Modal force of a unit upward point force on the rail at zeta of cell 0, (m, 4).
 
