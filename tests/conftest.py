@@ -22,3 +22,14 @@ def params():
     from ridepsd.params import default_parameters
 
     return default_parameters()
+
+
+@pytest.fixture(scope="session")
+def wide_predictor(params, tmp_path_factory):
+    """The default grid's 20-400 km/h range in 20 km/h steps, on a light frequency grid
+    (fast to compute; the node logic only needs the range covered)."""
+    from ridepsd.predictor import Predictor, PredictorConfig
+
+    speeds = tuple(float(v) for v in range(20, 401, 20))
+    config = PredictorConfig(speeds_kmh=speeds, solver="harmonic", n_log=120, f_max_hz=200.0)
+    return Predictor(params, config, cache_dir=tmp_path_factory.mktemp("wide")).prepare(jobs=2)

@@ -1,6 +1,10 @@
 """The main job: a recorded bag through the live node, outputs recorded and plotted."""
 
+import io
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -44,100 +48,96 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     assert last["sperling_wz"] == expected.indicators.sperling_wz
     assert last["unloading_ratio_peak"] == max(expected.indicators.unloading_peaks().values())
     assert (tmp_path / "out" / "std.png").read_bytes()[:4] == b"\x89PNG"
-    assert "km/h  class" in capsys.readouterr().out
+    printed = [line for line in capsys.readouterr().out.splitlines() if "km/h  class" in line]
+    assert len(printed) == len(analysis.rows)
+    # each row carries the bag time of the input that caused it: from 0, rising
+    times = [r["time_s"] for r in analysis.rows]
+    assert times[0] == 0.0 and all(b > a for a, b in zip(times, times[1:], strict=False))
 
 
-@pytest.fixture(scope="module")
-def wide_predictor(params, tmp_path_factory):
-    """The default 20-400 km/h speed grid on a light frequency grid (fast to compute)."""
-    config = PredictorConfig(solver="harmonic", n_log=120, f_max_hz=200.0)
-    return Predictor(params, config, cache_dir=tmp_path_factory.mktemp("wide")).prepare(jobs=2)
+def _synthetic_bag(path):
+    """8 s of accelerating drive with every kind of bad input and three class changes."""
+    t = np.arange(0.0, 8.0, 0.1)
+    speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
+    speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 1.0)]
+    _write(path, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
+    return path
 
 
-@pytest.mark.parametrize("which", ["run_a", "awkward_b", "synthetic"])
-def test_live_replay_and_offline_analysis_publish_the_same_messages(
-    wide_predictor, tmp_path, which
-):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
+def _decoded(path, topics):
+    """(topic, stamp, data) of every message on ``topics``, in bag order."""
+    with AnyReader([path], default_typestore=TYPESTORE) as reader:
+        chosen = [c for c in reader.connections if c.topic in topics]
+        return [
+            (c.topic, stamp, np.asarray(reader.deserialize(raw, c.msgtype).data))
+            for c, stamp, raw in reader.messages(connections=chosen)
+        ]
 
-    from ridepsd_ros.bags import analyze_bag
-    from ridepsd_ros.node import RideMonitorNode
-    from ridepsd_ros.replay import BagPlayer, BagRecorder
 
-    if which == "synthetic":
-        bag = tmp_path / "drive"
-        t = np.arange(0.0, 8.0, 0.1)
-        speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
-        speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 1.0)]
-        _write(bag, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
-    else:
-        bag = Path(__file__).resolve().parent.parent / "bags" / which
-    topics = {
-        "/ride_monitor/std": "std_msgs/msg/Float64MultiArray",
-        "/ride_monitor/psd/sleeper1_acc": "std_msgs/msg/Float64MultiArray",
-    }
+def assert_live_equals_offline(bag, predictor, tmp_path, rate):
+    """The main job's recorded outputs equal offline analysis of ``bag``: every per-update
+    topic, same order, same bag stamps, bit for bit; and every input was taken."""
+    from ridepsd_ros.bags import analyze_bag, output_topics
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        # the node runs on bag time (sim time from the player's /clock), like the
-        # offline analysis, so even the rate limit decides the same
-        node = RideMonitorNode(
-            predictor=wide_predictor,
-            context=context,
-            parameter_overrides=[Parameter("use_sim_time", value=True)],
-        )
-        recorder = BagRecorder(tmp_path / "live", topics, context=context)
-        executor = SingleThreadedExecutor(context=context)
-
-        def until_node_sees(stamp):
-            while node.get_clock().now().nanoseconds < stamp:
-                executor.spin_once(timeout_sec=0.01)
-
-        def until_node_handled(count):
-            counts = node.monitor.counts
-            while counts["speed_messages"] + counts["class_messages"] < count:
-                executor.spin_once(timeout_sec=0.01)
-
-        # lock-step: every message is handled, on its own bag time, before the next one
-        player = BagPlayer(
-            bag,
-            rate=1000.0,
-            after_clock=until_node_sees,
-            after_message=until_node_handled,
-            context=context,
-        )
-        for member in (node, recorder, player):
-            executor.add_node(member)
-        while not all(p.get_subscription_count() for p in player.publishers_.values()):
-            executor.spin_once(timeout_sec=0.02)
-        while not player.done:
-            player.step()
-            executor.spin_once(timeout_sec=0.005)
-        for _ in range(50):
-            executor.spin_once(timeout_sec=0.02)
-        recorder.close()
-        node.shutdown()
-        executor.shutdown()
-    finally:
-        rclpy.shutdown(context=context)
-    analyze_bag(bag, tmp_path / "offline", wide_predictor)
-
-    def messages(path):
-        with AnyReader([path], default_typestore=TYPESTORE) as reader:
-            chosen = [c for c in reader.connections if c.topic in topics]
-            return [
-                (c.topic, np.asarray(reader.deserialize(raw, c.msgtype).data))
-                for c, _, raw in reader.messages(connections=chosen)
-            ]
-
-    live, offline = messages(tmp_path / "live"), messages(tmp_path / "offline")
-    assert len(live) == len(offline) > 10
+    offline = analyze_bag(bag, tmp_path / "offline", predictor)
+    live = run(bag, tmp_path / "live", predictor, rate=rate, stream=io.StringIO())
+    assert live.counts == offline.counts  # every input counted, the same decisions
+    assert [r["time_s"] for r in live.rows] == [r["time_s"] for r in offline.rows]
+    topics = [t for t in output_topics(predictor.config.channels) if "frequencies" not in t]
+    a = _decoded(tmp_path / "live" / "outputs", topics)
+    b = _decoded(tmp_path / "offline", topics)
+    assert len(a) == len(b) > 10
     for topic in topics:
-        a = [d for name, d in live if name == topic]
-        b = [d for name, d in offline if name == topic]
-        assert len(a) == len(b)
-        for x, y in zip(a, b, strict=True):
+        mine = [(stamp, data) for name, stamp, data in a if name == topic]
+        theirs = [(stamp, data) for name, stamp, data in b if name == topic]
+        assert len(mine) == len(theirs)
+        for (stamp_a, x), (stamp_b, y) in zip(mine, theirs, strict=True):
+            assert stamp_a == stamp_b  # stamped with the bag time of the causing input
             np.testing.assert_array_equal(x, y)  # same numbers, same order
+    return live
+
+
+BUNDLED = Path(__file__).resolve().parent.parent / "bags"
+
+
+@pytest.mark.parametrize("rate", [10.0, 100.0])
+@pytest.mark.parametrize("which", ["run_a", "awkward_b", "synthetic"])
+def test_live_replay_publishes_what_offline_analysis_publishes(
+    wide_predictor, tmp_path, which, rate
+):
+    bag = _synthetic_bag(tmp_path / "drive") if which == "synthetic" else BUNDLED / which
+    assert_live_equals_offline(bag, wide_predictor, tmp_path, rate)
+
+
+def test_live_replay_at_real_time_publishes_what_offline_analysis_publishes(
+    wide_predictor, tmp_path
+):
+    # rate 1 on the 60 s bag; run_a at rate 1 (340 s) is the slow test below
+    assert_live_equals_offline(BUNDLED / "awkward_b", wide_predictor, tmp_path, 1.0)
+
+
+@pytest.mark.slow
+def test_run_a_at_real_time_publishes_what_offline_analysis_publishes(wide_predictor, tmp_path):
+    assert_live_equals_offline(BUNDLED / "run_a", wide_predictor, tmp_path, 1.0)
+
+
+@pytest.fixture
+def busy_cores():
+    """One process per core spinning at full CPU for the duration of a test."""
+    spinners = [
+        subprocess.Popen([sys.executable, "-S", "-c", "while True: pass"])
+        for _ in range(os.cpu_count() or 2)
+    ]
+    yield len(spinners)
+    for spinner in spinners:
+        spinner.kill()
+        spinner.wait()
+
+
+@pytest.mark.parametrize("which", ["run_a", "awkward_b"])
+def test_a_saturated_cpu_and_an_impossible_rate_change_nothing(
+    wide_predictor, tmp_path, busy_cores, which
+):
+    # 10^6 x real time cannot be served: the replay must slow down, not drop or merge
+    live = assert_live_equals_offline(BUNDLED / which, wide_predictor, tmp_path, 1e6)
+    assert live.replay["rate_effective"] < 1e6

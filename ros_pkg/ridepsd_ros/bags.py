@@ -25,7 +25,7 @@ from rosbags.typesys import Stores, get_typestore
 from ridepsd.indicators import COMFORT_TOPICS
 from ridepsd.monitor import Monitor, MonitorSettings
 
-__all__ = ["BagError", "analyze_bag", "spectrum_for", "write_demo_bags"]
+__all__ = ["BagError", "analyze_bag", "output_topics", "spectrum_for", "write_demo_bags"]
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FLOAT64 = "std_msgs/msg/Float64"
@@ -127,12 +127,28 @@ def write_demo_bags(directory: str | Path) -> list[Path]:
 
 
 # ---- analysis -----------------------------------------------------------------------
+def output_topics(channels, node_name: str = "ride_monitor") -> dict[str, str]:
+    """Every per-update topic of the node (name -> message type), in publication order;
+    what offline analysis writes and a live replay records."""
+    base = f"/{node_name}"
+    return {
+        f"{base}/frequencies": ARRAY,
+        **{f"{base}/psd/{c}": ARRAY for c in channels},
+        f"{base}/std": ARRAY,
+        **{f"{base}/std/{c}": FLOAT64 for c in channels},
+        **{f"{base}/comfort/{name}": FLOAT64 for name in COMFORT_TOPICS},
+        f"{base}/comfort/unloading_ratio_peak": ARRAY,
+    }
+
+
 @dataclass
 class Analysis:
-    """What :func:`analyze_bag` found: one row per publication, and the counters."""
+    """What :func:`analyze_bag` found: one row per publication, and the counters
+    (a live replay adds ``replay``: messages, wall time, asked and effective rate)."""
 
     rows: list[dict] = field(default_factory=list)
     counts: dict = field(default_factory=dict)
+    replay: dict = field(default_factory=dict)
 
 
 def _read_inputs(path: Path, speed_topic: str, class_topic: str):
@@ -210,23 +226,16 @@ def analyze_bag(
 
     with Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         base = f"/{node_name}"
-        frequencies = writer.add_connection(f"{base}/frequencies", ARRAY, typestore=TYPESTORE)
-        psd = {
-            c: writer.add_connection(f"{base}/psd/{c}", ARRAY, typestore=TYPESTORE)
-            for c in channels
+        connection = {
+            topic: writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+            for topic, msgtype in output_topics(channels, node_name).items()
         }
-        std = writer.add_connection(f"{base}/std", ARRAY, typestore=TYPESTORE)
-        std_each = {
-            c: writer.add_connection(f"{base}/std/{c}", FLOAT64, typestore=TYPESTORE)
-            for c in channels
-        }
-        comfort = {
-            name: writer.add_connection(f"{base}/comfort/{name}", FLOAT64, typestore=TYPESTORE)
-            for name in COMFORT_TOPICS
-        }
-        unloading = writer.add_connection(
-            f"{base}/comfort/unloading_ratio_peak", ARRAY, typestore=TYPESTORE
-        )
+        frequencies = connection[f"{base}/frequencies"]
+        psd = {c: connection[f"{base}/psd/{c}"] for c in channels}
+        std = connection[f"{base}/std"]
+        std_each = {c: connection[f"{base}/std/{c}"] for c in channels}
+        comfort = {name: connection[f"{base}/comfort/{name}"] for name in COMFORT_TOPICS}
+        unloading = connection[f"{base}/comfort/unloading_ratio_peak"]
         first_stamp = events[0][0] if events else START_NS
         writer.write(frequencies, first_stamp, array(predictor.frequencies_hz, "frequency_hz"))
         for stamp, kind, value in events:

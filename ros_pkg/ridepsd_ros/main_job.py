@@ -20,16 +20,16 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ridepsd.params import monitor_parameters
 from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
-from .bags import Analysis, plot_analysis
+from .bags import Analysis, output_topics, plot_analysis
 from .node import RideMonitorNode
-from .replay import BagPlayer, BagRecorder
+from .replay import BagPlayer, BagRecorder, LockStep
 
 __all__ = ["main", "run"]
 
@@ -37,8 +37,15 @@ _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _SUMMARY = ("body_acc", "bogie1_acc", "wheel1_force", "sleeper1_acc")
 
 
-def run(bag, out_dir, predictor: Predictor, rate: float = 10.0, stream=None) -> Analysis:
+def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) -> Analysis:
     """Replay ``bag`` through a live node serving ``predictor``; returns what it published.
+
+    The replay is lock-stepped in bag time (:class:`~ridepsd_ros.replay.LockStep`): the
+    node runs on simulated time from the player's ``/clock``, every input is handled and
+    every output recorded and printed before the next message goes out, so what the node
+    publishes does not depend on ``rate`` or on how busy the machine is. If the machine
+    cannot keep up with ``rate`` the replay slows down and says so. Every printed and
+    recorded row carries the bag time of the input that caused it.
 
     Writes ``out_dir/outputs`` (MCAP bag of the node's topics) and ``out_dir/std.png``.
     """
@@ -48,74 +55,102 @@ def run(bag, out_dir, predictor: Predictor, rate: float = 10.0, stream=None) -> 
     context = rclpy.Context()
     rclpy.init(context=context)
     analysis = Analysis()
+    sim_time = [Parameter("use_sim_time", value=True)]
     try:
         predictor.prepare(jobs=os.cpu_count() or 1, show_progress=True)
-        node = RideMonitorNode(predictor=predictor, context=context)
+        node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=sim_time)
         channels = node.channels
-        outputs = {
-            "/ride_monitor/std": "std_msgs/msg/Float64MultiArray",
-            "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-            "/ride_monitor/comfort/sperling_wz": "std_msgs/msg/Float64",
-            "/ride_monitor/comfort/unloading_ratio_peak": "std_msgs/msg/Float64MultiArray",
-            **{f"/ride_monitor/psd/{c}": "std_msgs/msg/Float64MultiArray" for c in channels},
+        # what offline analysis writes (the latched frequency axis is published before
+        # the recorder exists and arrives late), and the diagnostics
+        per_update = {
+            t: m for t, m in output_topics(channels).items() if not t.endswith("/frequencies")
         }
-        recorder = BagRecorder(out_dir / "outputs", outputs, context=context)
-        player = BagPlayer(bag, rate=rate, context=context)
+        outputs = {**per_update, "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
+        executor = SingleThreadedExecutor(context=context)
+        player = None  # the recorder stamps with the bag time of the input being handled
+        recorder = BagRecorder(
+            out_dir / "outputs", outputs, stamp=lambda: player.stamp_ns, context=context
+        )
         listener = rclpy.create_node("main_job_listener", context=context)
-        level = {"text": "none"}
-
-        def on_diagnostics(message: DiagnosticArray) -> None:
-            level["text"] = _LEVELS.get(message.status[0].level[0], "?")
+        received = {"std": 0, "sperling": [], "unloading": []}
+        inputs = ("/speed", "/track_class")
+        first_input = None
 
         def on_std(message: Float64MultiArray) -> None:
             # updates arrive in the order the node published them
-            speed, track_class = node.publications[len(analysis.rows)]
+            update = node.publications[received["std"]]
+            received["std"] += 1
             stds = dict(zip(channels, message.data, strict=True))
-            bag_time = (player.messages[player.index - 1][2] - player.start_stamp) * 1e-9
-            row = {
-                "time_s": bag_time,
-                "speed_mps": speed,
-                "track_class": track_class,
-                **{f"{c}_std_mean": v for c, v in stds.items()},
-            }
-            analysis.rows.append(row)
+            bag_time = update.time_s - first_input
+            analysis.rows.append(
+                {
+                    "time_s": bag_time,
+                    "speed_mps": update.speed_mps,
+                    "track_class": update.track_class,
+                    **{f"{c}_std_mean": v for c, v in stds.items()},
+                }
+            )
             shown = "  ".join(f"{c} {stds[c]:.4g}" for c in _SUMMARY if c in stds)
             stream.write(
-                f"t {bag_time:7.1f} s  {3.6 * speed:6.1f} km/h  class "
-                f"{track_class}  {shown}  diag {level['text']}\n"
+                f"t {bag_time:7.1f} s  {3.6 * update.speed_mps:6.1f} km/h  class "
+                f"{update.track_class}  {shown}  diag {_LEVELS.get(update.level, '?')}\n"
             )
 
-        # one of each per update, in publication order: matched to the rows at the end
-        sperling, unloading = [], []
         listener.create_subscription(Float64MultiArray, "/ride_monitor/std", on_std, 100)
         listener.create_subscription(
-            Float64, "/ride_monitor/comfort/sperling_wz", lambda m: sperling.append(m.data), 100
+            Float64,
+            "/ride_monitor/comfort/sperling_wz",
+            lambda m: received["sperling"].append(m.data),
+            100,
         )
         listener.create_subscription(
             Float64MultiArray,
             "/ride_monitor/comfort/unloading_ratio_peak",
-            lambda m: unloading.append(max(m.data)),
+            lambda m: received["unloading"].append(max(m.data)),
             100,
         )
-        listener.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
-        executor = SingleThreadedExecutor(context=context)
+        recorded = list(per_update)  # diagnostics run on a timer: not per input
+
+        def settled() -> bool:
+            sent = node.sent
+            return (
+                node.inputs_handled >= sum(player.sent[t] for t in inputs)
+                and all(recorder.received[t] >= sent[t] for t in recorded)
+                and received["std"] >= sent["/ride_monitor/std"]
+                and len(received["sperling"]) >= sent["/ride_monitor/comfort/sperling_wz"]
+                and len(received["unloading"]) >= sent["/ride_monitor/comfort/unloading_ratio_peak"]
+            )
+
+        lock_step = LockStep(executor, clocks=[node.get_clock()], settled=settled)
+        player = BagPlayer(bag, rate=rate, lock_step=lock_step, context=context)
+        stamps = [stamp for topic, _, stamp, _ in player.messages if topic in inputs]
+        first_input = (stamps[0] if stamps else player.start_stamp) * 1e-9
         for member in (node, recorder, player, listener):
             executor.add_node(member)
-        end = time.monotonic() + 10
-        while time.monotonic() < end and not all(
-            p.get_subscription_count() for p in player.publishers_.values()
-        ):
-            executor.spin_once(timeout_sec=0.02)
+        lock_step.wait(
+            lambda: all(
+                player.publishers_[t].get_subscription_count()
+                for t in inputs
+                if t in player.publishers_
+            ),
+            "the node did not subscribe to the bag's inputs",
+        )
         while not player.done:
             player.step()
             executor.spin_once(timeout_sec=min(0.02, player.wait_s()))
-        settle = time.monotonic() + 1.0
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.02)
         recorder.close()
-        for row, wz, peak in zip(analysis.rows, sperling, unloading, strict=False):
+        for row, wz, peak in zip(
+            analysis.rows, received["sperling"], received["unloading"], strict=False
+        ):
             row["sperling_wz"], row["unloading_ratio_peak"] = wz, peak
         analysis.counts = dict(sorted(node.monitor.counts.items()))
+        analysis.replay = {
+            "messages": player.published,
+            "wall_s": player.wall_s,
+            "rate_asked": rate,
+            "rate_effective": player.effective_rate,
+            "lag_s": player.lag_s,
+        }
         node.shutdown()
         executor.shutdown()
         for member in (node, recorder, player, listener):
@@ -141,6 +176,17 @@ def main(argv: list[str] | None = None) -> int:
     config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
     predictor = Predictor(monitor_parameters(), config, cache_dir=args.cache_dir)
     analysis = run(args.bag, args.out, predictor, rate=args.rate)
+    replay = analysis.replay
+    print(
+        f"replayed {replay['messages']} messages in {replay['wall_s']:.1f} s: "
+        f"{replay['rate_effective']:.1f}x bag time (asked {replay['rate_asked']:g}x)"
+    )
+    if replay["rate_effective"] < 0.95 * replay["rate_asked"]:
+        print(
+            "the machine could not keep up with the asked rate: the replay slowed down "
+            f"(up to {replay['lag_s']:.1f} s behind schedule) instead of dropping or "
+            "merging messages"
+        )
     print(f"{len(analysis.rows)} updates; counters {analysis.counts}")
     print(
         f"wrote {args.out}/outputs (MCAP bag) and {args.out}/std.png in "

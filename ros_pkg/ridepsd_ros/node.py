@@ -26,6 +26,8 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+from collections import Counter
+from dataclasses import dataclass
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -48,7 +50,22 @@ from ridepsd.spectra import spectrum_by_name
 
 from . import messages
 
-__all__ = ["RideMonitorNode", "main"]
+__all__ = ["Publication", "RideMonitorNode", "main"]
+
+# deep enough for bursts: inputs queued while a query runs must not be lost
+INPUT_DEPTH = 1000
+
+
+@dataclass(frozen=True)
+class Publication:
+    """One update the node published: the node-clock time of the input that caused it
+    (s; bag time under simulated time), what it was computed for, and its health level."""
+
+    time_s: float
+    speed_mps: float
+    track_class: int
+    level: int
+
 
 _READ_ONLY = {
     "params_file": (
@@ -156,14 +173,16 @@ class RideMonitorNode(Node):
             Float64MultiArray, "~/comfort/unloading_ratio_peak", 10
         )
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # deep enough for bursts: a 10x burst of speeds must not lose a message
-        self.create_subscription(Float64, "speed", self._on_speed, 100)
-        self.create_subscription(UInt8, "track_class", self._on_class, 100)
-        self.frequency_pub.publish(messages.frequencies_message(self.predictor.frequencies_hz))
+        self.create_subscription(Float64, "speed", self._on_speed, INPUT_DEPTH)
+        self.create_subscription(UInt8, "track_class", self._on_class, INPUT_DEPTH)
+        self.sent: Counter = Counter()  # messages published per topic (diagnostics excluded)
+        self._publish(
+            self.frequency_pub, messages.frequencies_message(self.predictor.frequencies_hz)
+        )
 
         self.last_result = None
         self.last_decision = None
-        self.publications: list[tuple[float, int]] = []  # (speed, class) of each update
+        self.publications: list[Publication] = []
         self.progress = (0, 0)
         self._stop = threading.Event()
         self._worker = threading.Thread(
@@ -252,18 +271,30 @@ class RideMonitorNode(Node):
         return SetParametersResult(successful=True)
 
     # ---- inputs ---------------------------------------------------------------------
+    @property
+    def inputs_handled(self) -> int:
+        """Speed and class messages taken so far (rejected ones included)."""
+        counts = self.monitor.counts
+        return counts["speed_messages"] + counts["class_messages"]
+
+    def _publish(self, publisher, message) -> None:
+        publisher.publish(message)
+        self.sent[publisher.topic_name] += 1
+
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_speed(self, message: Float64) -> None:
         with self._lock:
-            self._act(self.monitor.on_speed(self._now_s(), message.data))
+            now = self._now_s()
+            self._act(now, self.monitor.on_speed(now, message.data))
 
     def _on_class(self, message: UInt8) -> None:
         with self._lock:
-            self._act(self.monitor.on_class(self._now_s(), int(message.data)))
+            now = self._now_s()
+            self._act(now, self.monitor.on_class(now, int(message.data)))
 
-    def _act(self, decision) -> None:
+    def _act(self, now: float, decision) -> None:
         self.last_decision = decision
         if decision.action == "reject":
             self.get_logger().warning(decision.reason, throttle_duration_sec=5.0)
@@ -282,16 +313,18 @@ class RideMonitorNode(Node):
             self.get_logger().info(str(error), throttle_duration_sec=5.0)
             return
         self.last_result = result
-        self.publications.append((decision.speed_mps, decision.track_class))
+        self.publications.append(
+            Publication(now, decision.speed_mps, decision.track_class, self._level(result)[0])
+        )
         for channel in self.channels:
-            self.psd_pubs[channel].publish(messages.psd_message(result, channel))
-        self.std_pub.publish(messages.std_message(result, self.channels))
+            self._publish(self.psd_pubs[channel], messages.psd_message(result, channel))
+        self._publish(self.std_pub, messages.std_message(result, self.channels))
         for channel, message in messages.std_messages(result, self.channels).items():
-            self.std_pubs[channel].publish(message)
+            self._publish(self.std_pubs[channel], message)
         for name, message in messages.comfort_messages(result).items():
-            self.comfort_pubs[name].publish(message)
+            self._publish(self.comfort_pubs[name], message)
         if result.indicators.wheels:
-            self.unloading_pub.publish(messages.unloading_message(result))
+            self._publish(self.unloading_pub, messages.unloading_message(result))
 
     # ---- health -----------------------------------------------------------------------
     def _level(self, result) -> tuple[int, str]:

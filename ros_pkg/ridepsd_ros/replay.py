@@ -2,15 +2,23 @@
 
 - :class:`BagPlayer` publishes a bag's messages with their original timing (scaled by
   ``rate``), as stored (raw CDR bytes), and the bag time on ``/clock``.
+- :class:`LockStep` makes a player wait, after each ``/clock`` and each message, until
+  the nodes it feeds have seen the time and handled the message. A lock-stepped replay
+  is deterministic in bag time: when the machine cannot keep up with ``rate`` the replay
+  slows down (:attr:`BagPlayer.lag_s` says by how much) instead of dropping or merging
+  messages.
 - :class:`BagRecorder` subscribes to topics (raw) and writes what arrives to an MCAP
-  rosbag2 bag, stamped with the receive time.
-Both are plain rclpy nodes, so tests and the main job drive them from one executor.
+  rosbag2 bag, stamped with its node clock or with a given stamp source.
+All are plain rclpy nodes or helpers, so tests and the main job drive them from one
+executor.
 """
 
 from __future__ import annotations
 
 import importlib
 import time
+from collections import Counter
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rclpy.node import Node
@@ -20,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 
 from .bags import TYPESTORE, BagError
 
-__all__ = ["BagPlayer", "BagRecorder", "message_class"]
+__all__ = ["BagPlayer", "BagRecorder", "LockStep", "ReplayStalled", "message_class"]
 
 
 def message_class(msgtype: str):
@@ -29,25 +37,81 @@ def message_class(msgtype: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
+class ReplayStalled(RuntimeError):
+    """A lock-stepped replay waited longer than its deadline for a node."""
+
+
+class LockStep:
+    """Lock-step coupling of a :class:`BagPlayer` to the nodes it feeds.
+
+    Parameters
+    ----------
+    executor : rclpy executor
+        Spun (one callback at a time) while waiting; it must hold the fed nodes.
+    clocks : sequence of rclpy Clock
+        Sim-time clocks that must show a ``/clock`` stamp before the message it
+        announces is published.
+    settled : callable() -> bool
+        True when everything published so far has been handled (inputs taken, outputs
+        received by whoever records them); checked after every message.
+    timeout_s : float
+        Deadline of one wait. Passing it raises :class:`ReplayStalled` naming what did
+        not happen (a node that died or a topic nobody takes), instead of hanging.
+    """
+
+    def __init__(
+        self,
+        executor,
+        *,
+        clocks: Sequence = (),
+        settled: Callable[[], bool] = lambda: True,
+        timeout_s: float = 60.0,
+    ):
+        self.executor = executor
+        self.clocks = tuple(clocks)
+        self.settled = settled
+        self.timeout_s = timeout_s
+
+    def wait(self, condition: Callable[[], bool], what: str) -> None:
+        """Spin until ``condition()`` holds; :class:`ReplayStalled` after the deadline."""
+        end = time.monotonic() + self.timeout_s
+        while not condition():
+            if time.monotonic() > end:
+                raise ReplayStalled(f"replay stalled: {what} within {self.timeout_s:g} s")
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def clock_shown(self, stamp_ns: int) -> None:
+        """Wait until every clock shows ``stamp_ns``."""
+        self.wait(
+            lambda: all(c.now().nanoseconds >= stamp_ns for c in self.clocks),
+            f"the nodes' clocks did not reach {stamp_ns} ns",
+        )
+
+    def message_handled(self, topic: str) -> None:
+        """Wait until :attr:`settled` holds after a message on ``topic``."""
+        self.wait(self.settled, f"the message on {topic} was not handled")
+
+
 class BagPlayer(Node):
     """Publishes a bag: call :meth:`step` repeatedly (it publishes what is due) until
-    :attr:`done`. ``rate`` > 1 plays faster; ``loop`` starts again at the end."""
+    :attr:`done`. ``rate`` > 1 plays faster; ``loop`` starts again at the end;
+    ``lock_step`` (:class:`LockStep`) waits for the fed nodes after every message.
+
+    :attr:`stamp_ns` is the bag stamp of the message published last, :attr:`sent` the
+    count per topic, :attr:`lag_s` the largest delay behind the nominal schedule.
+    """
 
     def __init__(
         self,
         bag: str | Path,
         rate: float = 1.0,
         loop: bool = False,
-        after_clock=None,
-        after_message=None,
+        *,
+        lock_step: LockStep | None = None,
         **kwargs,
     ):
         super().__init__("bag_player", **kwargs)
-        # Lock-step hooks for tests and tools: after_clock(stamp_ns) runs after each /clock
-        # message, before the message it announces (spin until a sim-time node has seen
-        # the time); after_message(count) after each message (spin until it was handled).
-        self.after_clock = after_clock
-        self.after_message = after_message
+        self.lock_step = lock_step
         if not rate > 0:
             raise ValueError(f"rate = {rate!r}: must be > 0")
         try:
@@ -70,7 +134,18 @@ class BagPlayer(Node):
         self.index = 0
         self.start_wall = None
         self.start_stamp = self.messages[0][2]
+        self.stamp_ns = self.start_stamp
         self.published = 0
+        self.sent: Counter = Counter()
+        self.lag_s = 0.0
+        self.wall_s = 0.0
+
+    @property
+    def effective_rate(self) -> float:
+        """Bag seconds played per wall second so far (the asked ``rate`` unless the
+        lock-step had to slow the replay down)."""
+        played_s = (self.stamp_ns - self.start_stamp) * 1e-9
+        return played_s / self.wall_s if self.wall_s > 0 else float("inf")
 
     @property
     def done(self) -> bool:
@@ -88,19 +163,24 @@ class BagPlayer(Node):
             due = self.start_wall + (stamp - self.start_stamp) * 1e-9 / self.rate
             if due > now:
                 break
+            self.lag_s = max(self.lag_s, now - due)
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
             self.clock.publish(clock)
-            if self.after_clock is not None:
-                self.after_clock(stamp)
+            if self.lock_step is not None:
+                self.lock_step.clock_shown(stamp)
+            self.stamp_ns = stamp
             self.publishers_[topic].publish(raw)
+            self.sent[topic] += 1
             self.index += 1
+            self.published += 1
             count += 1
-            if self.after_message is not None:
-                self.after_message(self.published + count)
+            if self.lock_step is not None:
+                self.lock_step.message_handled(topic)
+                now = time.monotonic()
+        self.wall_s = time.monotonic() - self.start_wall
         if self.loop and self.index >= len(self.messages):
             self.index, self.start_wall = 0, None
-        self.published += count
         return count
 
     def wait_s(self) -> float:
@@ -113,10 +193,23 @@ class BagPlayer(Node):
 
 
 class BagRecorder(Node):
-    """Records ``topics`` (name -> type name) to an MCAP bag at ``path`` until closed."""
+    """Records ``topics`` (name -> type name) to an MCAP bag at ``path`` until closed.
 
-    def __init__(self, path: str | Path, topics: dict[str, str], **kwargs):
+    Each message is stamped with ``stamp()`` (ns) when given, else with the node clock.
+    :attr:`received` counts the messages per topic.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        topics: dict[str, str],
+        *,
+        stamp: Callable[[], int] | None = None,
+        **kwargs,
+    ):
         super().__init__("bag_recorder", **kwargs)
+        self.stamp = stamp or (lambda: self.get_clock().now().nanoseconds)
+        self.received: Counter = Counter()
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"{self.path} exists; choose another output path")
@@ -137,8 +230,8 @@ class BagRecorder(Node):
             )
 
     def _write(self, topic: str, raw: bytes) -> None:
-        stamp = self.get_clock().now().nanoseconds
-        self.writer.write(self.connections[topic], stamp, raw)
+        self.writer.write(self.connections[topic], self.stamp(), raw)
+        self.received[topic] += 1
         self.count += 1
 
     def close(self) -> None:
