@@ -123,14 +123,46 @@ def test_output_bags_decode_the_same_with_mcap(input_bag, predictor, tmp_path):
         np.testing.assert_array_equal(a, b)
 
 
-def test_a_truncated_bag_gives_a_clear_error_and_no_output(input_bag, predictor, tmp_path):
+def test_a_truncated_bag_is_analysed_up_to_the_break_and_says_so(input_bag, predictor, tmp_path):
     broken = tmp_path / "broken"
     shutil.copytree(input_bag, broken)
     (mcap_file,) = broken.glob("*.mcap")
-    mcap_file.write_bytes(mcap_file.read_bytes()[: mcap_file.stat().st_size // 2])
-    with pytest.raises(BagError, match="broken"):
+    mcap_file.write_bytes(mcap_file.read_bytes()[: mcap_file.stat().st_size // 2])  # mid-chunk
+    full = analyze_bag(input_bag, tmp_path / "full", predictor)
+    cut = analyze_bag(broken, tmp_path / "out", predictor)
+    assert "truncated" in cut.damage and full.damage is None
+    # what was read is exactly the beginning of the complete analysis
+    assert 0 < len(cut.rows) < len(full.rows)
+    assert cut.rows == full.rows[: len(cut.rows)]
+    assert json.loads((tmp_path / "out.json").read_text())["input_damage"] == cut.damage
+
+
+def test_a_bag_cut_inside_its_header_is_refused(input_bag, predictor, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(input_bag, broken)
+    (mcap_file,) = broken.glob("*.mcap")
+    mcap_file.write_bytes(mcap_file.read_bytes()[:5])
+    with pytest.raises(BagError, match="cannot read"):
         analyze_bag(broken, tmp_path / "out", predictor)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_that_is_not_a_bag_is_refused_within_seconds(tmp_path):
+    # the command must refuse before it starts the (long) default precompute
+    import subprocess
+    import sys
+
+    folder = tmp_path / "not_a_bag"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("hello")
+    done = subprocess.run(
+        [sys.executable, "-m", "ridepsd_ros.bag_cli", "analyze", str(folder), "--out",
+         str(tmp_path / "out"), "--cache-dir", str(tmp_path / "cache")],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert done.returncode == 2
+    assert "not a rosbag2 bag" in done.stderr
+    assert not (tmp_path / "cache").exists()  # no precompute started
 
 
 def test_a_missing_topic_is_named(input_bag, predictor, tmp_path):

@@ -204,3 +204,55 @@ def test_edge_strip_integrals_equal_the_trapezoid_band_weights():
         )
     # a one-point strip (one-speed grid, no widening) adds nothing
     np.testing.assert_array_equal(_Strip(f[:1], rows[:, :1]).integral(1900.0, 2000.0), 0.0)
+
+
+def _mount_tmpfs(path, options):
+    """Mount a small tmpfs (needs root); False where the machine does not allow it."""
+    import subprocess
+
+    path.mkdir()
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)], capture_output=True
+    )
+    return done.returncode == 0
+
+
+@pytest.fixture(params=["under_a_file", "read_only_mount", "full_mount"])
+def unwritable_cache(request, tmp_path):
+    """A cache folder that cannot take files, each way a machine can refuse them."""
+    import subprocess
+
+    if request.param == "under_a_file":
+        (tmp_path / "file").write_text("not a folder")
+        yield tmp_path / "file" / "cache"
+        return
+    folder = tmp_path / request.param
+    options = "ro,size=1m" if request.param == "read_only_mount" else "size=8k"
+    if not _mount_tmpfs(folder, options):
+        pytest.skip("mounting a tmpfs needs root")
+    try:
+        if request.param == "full_mount":  # room for the probe, not for a result file
+            (folder / "filler").write_bytes(b"\0" * 4096)
+        yield folder
+    finally:
+        subprocess.run(["umount", str(folder)], check=True)
+
+
+def test_an_unwritable_cache_is_reported_and_results_are_kept_in_memory(
+    params, unwritable_cache, tmp_path
+):
+    messages = []
+    predictor = Predictor(params, SMALL, cache_dir=unwritable_cache, warn=messages.append)
+    predictor.prepare(jobs=2)  # both speeds computed in worker processes
+    assert predictor.ready
+    assert "cannot be written" in predictor.cache_problem
+    assert len(messages) == 1 and "kept in memory only" in messages[0]
+    reference = Predictor(params, SMALL, cache_dir=tmp_path / "writable").prepare()
+    _same(predictor.query(110 / 3.6, 6), reference.query(110 / 3.6, 6))
+
+
+# a nearly full folder still takes the small probe file: found when a result is written
+@pytest.mark.parametrize("unwritable_cache", ["under_a_file", "read_only_mount"], indirect=True)
+def test_an_unwritable_cache_is_found_before_any_work(params, unwritable_cache):
+    predictor = Predictor(params, SMALL, cache_dir=unwritable_cache)
+    assert "cannot be written" in predictor.check_cache()

@@ -56,15 +56,23 @@ class ResponseCache:
     Parameters
     ----------
     directory : path
-        Created if missing.
+        Created when the first file is written (:meth:`check_writable` tries at once).
     warn : callable(str), optional
         Receives a message for every discarded file (default: ignore).
     """
 
     def __init__(self, directory: str | Path, warn=None):
         self.directory = Path(directory)
-        self.directory.mkdir(parents=True, exist_ok=True)
         self.warn = warn or (lambda message: None)
+
+    def check_writable(self) -> None:
+        """Raise OSError with the reason if files cannot be written here (creates the
+        folder if missing; writes and removes a probe file)."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=self.directory, prefix=".probe.") as handle:
+            handle.write(b"ridepsd")
+            handle.flush()
+            os.fsync(handle.fileno())
 
     def path(self, key: str) -> Path:
         """File of a key."""
@@ -73,7 +81,7 @@ class ResponseCache:
     def load(self, key: str, expected_shapes: dict[str, tuple] | None = None):
         """Arrays stored under ``key`` (dict), or None if missing or invalid (then removed)."""
         path = self.path(key)
-        if not path.exists():
+        if not path.is_file():
             return None
         try:
             with np.load(path, allow_pickle=False) as data:
@@ -95,6 +103,7 @@ class ResponseCache:
     def save(self, key: str, arrays: dict[str, np.ndarray]) -> Path:
         """Write ``arrays`` under ``key`` atomically; returns the final path."""
         path = self.path(key)
+        self.directory.mkdir(parents=True, exist_ok=True)
         payload = dict(arrays)
         payload["__key__"] = np.array(key)
         payload["__checksum__"] = np.array(_checksum(arrays))
@@ -112,7 +121,14 @@ class ResponseCache:
             raise
         return path
 
+    def discard(self, key: str, reason: str) -> None:
+        """Remove the file of ``key`` (reported through ``warn`` with ``reason``)."""
+        self._discard(self.path(key), reason)
+
     def _discard(self, path: Path, reason: str):
         self.warn(f"cache file {path.name} discarded: {reason}; it will be recomputed")
-        path.unlink(missing_ok=True)
+        try:
+            path.unlink(missing_ok=True)
+        except OSError:  # a read-only cache: the file stays, and is not used
+            pass
         return None

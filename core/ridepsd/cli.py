@@ -239,6 +239,9 @@ def _predictor(args):
         cache_dir=args.cache_dir,
         warn=lambda message: print(f"ridepsd: warning: {message}", file=sys.stderr),
     )
+    problem = predictor.check_cache()
+    if problem:
+        raise ValueError(f"{problem}; give a writable folder with --cache-dir")
     missing = len(predictor.missing_speeds_kmh())
     print(
         f"{len(config.speeds_kmh)} speeds ({args.speeds} km/h), solver {args.solver}, cache "

@@ -26,8 +26,10 @@ extrapolation); everywhere the same rule applies.
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +43,7 @@ from .pem import DEFAULT_SAMPLES, DEFAULT_STEPS_PER_CYCLE, SOLVERS, moving_unit_
 from .progress import ProgressBar
 from .result import SpectralResult, period_channel_spectra
 from .spectra import TrackSpectrum, spectrum_by_name
+from .workers import terminate_workers, worker_pool
 
 __all__ = [
     "DEFAULT_SPEEDS",
@@ -215,7 +218,17 @@ def precompute_speed(
 
 
 def _worker(args):
-    return precompute_speed(*args)
+    """One grid speed in a worker: ``(speed_kmh, None, None)`` once its cache file is
+    written, or ``(speed_kmh, arrays, reason)`` when the cache cannot take it (read-only
+    or full), so the caller keeps the result in memory."""
+    params, config, speed_kmh, cache_dir = args
+    frequencies, gain = _compute(params, config, speed_kmh / 3.6)
+    arrays = {"frequencies_hz": frequencies, "gain": gain}
+    try:
+        ResponseCache(cache_dir).save(_key(params, config, speed_kmh), arrays)
+    except OSError as error:
+        return speed_kmh, arrays, f"{type(error).__name__}: {error}"
+    return speed_kmh, None, None
 
 
 @dataclass
@@ -267,6 +280,10 @@ class Predictor:
         self._data: dict[int, _SpeedData] = {}
         self._spectrum_cache: dict = {}
         self.timings_s: dict[str, float] = {}
+        self._warn = warn or (lambda message: None)
+        self._cancel = threading.Event()
+        self._pool = None
+        self.cache_problem: str | None = None  # why results are kept in memory only
 
     @property
     def speeds_mps(self) -> np.ndarray:
@@ -290,7 +307,10 @@ class Predictor:
         """Load every cached speed and compute (in ``jobs`` processes) the missing ones.
 
         Finished speeds are written to the cache one by one, so an interrupted run
-        resumes where it stopped. ``progress(done, total)`` is called after each speed.
+        resumes where it stopped; if the cache cannot be written (read-only, full), the
+        results are kept in memory, :attr:`cache_problem` says why and ``warn`` is told
+        once. ``progress(done, total)`` is called after each speed. :meth:`cancel` (from
+        another thread) ends the workers at once and makes this return early.
         """
         start = time.perf_counter()
         missing = self.missing_speeds_kmh()
@@ -304,29 +324,78 @@ class Predictor:
             results = (_worker(t) for t in tasks)
             pool = None
         else:
-            pool = ProcessPoolExecutor(max_workers=jobs)
+            pool = self._pool = worker_pool(jobs)
             results = (f.result() for f in as_completed([pool.submit(_worker, t) for t in tasks]))
         try:
-            for kmh in results:
+            for kmh, arrays, problem in results:
                 index = self.config.speeds_kmh.index(kmh)
-                if not self._load(index):
+                if arrays is not None:
+                    self._keep_in_memory(problem)
+                    accepted = self._accept(index, arrays)
+                else:
+                    accepted = self._load(index)
+                if not accepted:
                     raise RuntimeError(f"speed {kmh} km/h: the file just written did not verify")
                 done += 1
                 bar.update(done)
                 if progress is not None:
                     progress(done, total)
+                if self._cancel.is_set():
+                    break
+        except BrokenProcessPool:
+            if not self._cancel.is_set():
+                raise
+        except BaseException:
+            if pool is not None:
+                terminate_workers(pool)  # Ctrl-C or an error: do not wait for running speeds
+            raise
         finally:
             if pool is not None:
+                self._pool = None
                 pool.shutdown(cancel_futures=True)
         bar.close()
         self.timings_s["compute_s"] = time.perf_counter() - start
         return self
+
+    def cancel(self) -> None:
+        """Stop a running :meth:`prepare` (from another thread): its workers are ended now,
+        what was finished stays loaded and cached."""
+        self._cancel.set()
+        pool = self._pool
+        if pool is not None:
+            terminate_workers(pool)
+
+    def check_cache(self) -> str | None:
+        """Try writing to the cache folder now (before any long work): None if it can be
+        written, else the reason, which is also kept in :attr:`cache_problem` (results
+        are then kept in memory only)."""
+        try:
+            self.cache.check_writable()
+        except OSError as error:
+            self.cache_problem = (
+                f"cache {self.cache.directory} cannot be written ({type(error).__name__}: {error})"
+            )
+        return self.cache_problem
+
+    def _keep_in_memory(self, problem: str) -> None:
+        if self.cache_problem is None:
+            self.cache_problem = f"cache {self.cache.directory} cannot be written ({problem})"
+            self._warn(f"{self.cache_problem}: results are kept in memory only")
 
     def _load(self, index: int) -> bool:
         kmh = self.config.speeds_kmh[index]
         arrays = self.cache.load(_key(self.params, self.config, kmh))
         if arrays is None:
             return False
+        if not self._accept(index, arrays):
+            self.cache.discard(
+                _key(self.params, self.config, kmh), "arrays do not match the configuration"
+            )
+            return False
+        return True
+
+    def _accept(self, index: int, arrays: dict) -> bool:
+        """Take a speed's arrays if they fit the configuration."""
         n_k, n_c = self.config.n_samples + 1, len(self.config.channels)
         gain, frequencies = arrays.get("gain"), arrays.get("frequencies_hz")
         if (
@@ -336,12 +405,8 @@ class Predictor:
             or gain.shape[:2] != (n_k, n_c)
             or (gain.shape[2] != frequencies.size)
         ):
-            self.cache._discard(
-                self.cache.path(_key(self.params, self.config, kmh)),
-                "arrays do not match the configuration",
-            )
             return False
-        self._data[index] = _SpeedData(kmh / 3.6, frequencies, gain)
+        self._data[index] = _SpeedData(self.config.speeds_kmh[index] / 3.6, frequencies, gain)
         return True
 
     def query(self, speed_mps: float, spectrum: int | str | TrackSpectrum) -> SpectralResult:

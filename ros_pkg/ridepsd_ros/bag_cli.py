@@ -13,10 +13,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from pathlib import Path
 
 from ridepsd.predictor import DEFAULT_SPEEDS
+from ridepsd.spectra import spectrum_by_name
 
-from .bags import BagError, analyze_bag, plot_analysis, write_demo_bags
+from .bags import BagError, analyze_bag, plot_analysis, read_inputs, write_demo_bags
 
 __all__ = ["main"]
 
@@ -65,19 +67,32 @@ def main(argv: list[str] | None = None) -> int:
         config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
         if args.command == "analyze-many":
             return _analyze_many(args, config)
+        # everything that can be checked is checked before the (long) precompute
+        inputs = read_inputs(args.in_bag, args.speed_topic, args.class_topic)
+        if inputs.damage:
+            print(f"ridepsd-bag: warning: {inputs.damage}", file=sys.stderr)
+        if Path(args.out).exists():
+            raise BagError(f"{args.out} exists; choose another output path")
         predictor = Predictor(
             config=config,
             cache_dir=args.cache_dir,
             warn=lambda m: print(f"ridepsd-bag: warning: {m}", file=sys.stderr),
         )
+        problem = predictor.check_cache()
+        if problem:
+            raise BagError(f"{problem}; give a writable folder with --cache-dir")
+        if args.spectrum not in ("fra", "fra_only"):
+            spectrum_by_name(args.spectrum)  # raises with the allowed names
         predictor.prepare(jobs=args.jobs, show_progress=True)
-        analysis = analyze_bag(args.in_bag, args.out, predictor, **_analysis_options(args))
+        analysis = analyze_bag(
+            args.in_bag, args.out, predictor, inputs=inputs, **_analysis_options(args)
+        )
         plot = args.out.rstrip("/") + ".png"
         plot_analysis(analysis, plot)
         print(f"{len(analysis.rows)} publications; counts {analysis.counts}")
         print(f"wrote {args.out}, {args.out}.csv, {args.out}.json, {plot}")
         return 0
-    except (BagError, ValueError) as error:
+    except (BagError, ValueError, OSError) as error:
         print(f"ridepsd-bag: error: {error}", file=sys.stderr)
         return 2
 

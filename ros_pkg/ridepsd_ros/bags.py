@@ -25,7 +25,17 @@ from rosbags.typesys import Stores, get_typestore
 from ridepsd.indicators import COMFORT_TOPICS
 from ridepsd.monitor import Monitor, MonitorSettings
 
-__all__ = ["BagError", "analyze_bag", "output_topics", "spectrum_for", "write_demo_bags"]
+__all__ = [
+    "BagError",
+    "BagInputs",
+    "BagMessages",
+    "analyze_bag",
+    "output_topics",
+    "read_inputs",
+    "read_messages",
+    "spectrum_for",
+    "write_demo_bags",
+]
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FLOAT64 = "std_msgs/msg/Float64"
@@ -149,37 +159,149 @@ class Analysis:
     rows: list[dict] = field(default_factory=list)
     counts: dict = field(default_factory=dict)
     replay: dict = field(default_factory=dict)
+    damage: str | None = None  # a truncated input bag: where it ended
 
 
-def _read_inputs(path: Path, speed_topic: str, class_topic: str):
+@dataclass(frozen=True)
+class BagMessages:
+    """Raw messages of a bag: ``messages`` as (topic, type, stamp ns, CDR bytes) in bag
+    order, ``types`` (topic -> type) and ``damage``: None for a complete bag, else what
+    was wrong with it and how far it could be read (a truncated MCAP file)."""
+
+    messages: list[tuple[str, str, int, bytes]]
+    types: dict[str, str]
+    damage: str | None = None
+
+
+def read_messages(path: str | Path, topics=None) -> BagMessages:
+    """Every message of a rosbag2 bag (MCAP or sqlite3), or of ``topics`` only.
+
+    A bag whose MCAP file was cut off (a recorder killed, a copy interrupted) is read up
+    to the break: every complete record before it is kept and ``damage`` says where it
+    ended. Anything else unreadable raises :class:`BagError` with the reason.
+    """
+    path = Path(path)
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        raise BagError(
+            f"{path}: not a rosbag2 bag (a bag is a folder with metadata.yaml and its .mcap "
+            "or .db3 file)"
+        )
     try:
-        reader = AnyReader([path], default_typestore=TYPESTORE)
-        reader.open()
+        with AnyReader([path], default_typestore=TYPESTORE) as reader:
+            types = {c.topic: c.msgtype for c in reader.connections}
+            chosen = [c for c in reader.connections if topics is None or c.topic in topics]
+            messages = [
+                (c.topic, c.msgtype, stamp, bytes(raw))
+                for c, stamp, raw in reader.messages(connections=chosen)
+            ]
+        return BagMessages(messages, types)
     except Exception as error:
-        raise BagError(f"{path}: cannot read the bag ({type(error).__name__}: {error})") from None
+        reason = f"{type(error).__name__}: {error}"
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else []
+    if len(files) == 1:
+        salvaged = _salvage_mcap(files[0], topics)
+        if salvaged is not None:
+            return salvaged
+    raise BagError(f"{path}: cannot read the bag ({reason})")
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _salvage_mcap(path: Path, topics) -> BagMessages | None:
+    """The complete records of a truncated, uncompressed MCAP file (None if it is not
+    one): schemas, channels and messages up to the break, inside chunks too."""
+    import struct
+
+    data = path.read_bytes()
+    if not data.startswith(_MCAP_MAGIC):
+        return None
+    schemas, channels, messages = {}, {}, []
+
+    def text(buffer, at):
+        (n,) = struct.unpack_from("<I", buffer, at)
+        return buffer[at + 4 : at + 4 + n].decode(), at + 4 + n
+
+    def records(buffer, at, end):
+        """(opcode, body) of every complete record in buffer[at:end]."""
+        while at + 9 <= end:
+            opcode, length = buffer[at], struct.unpack_from("<Q", buffer, at + 1)[0]
+            body_end = at + 9 + length
+            yield opcode, buffer[at + 9 : min(body_end, end)], body_end <= end
+            at = body_end
+
+    def take(opcode, body, complete):
+        if opcode == 0x06:  # chunk: its records are readable up to the break
+            compression, at = text(body, 28)
+            if compression:
+                raise BagError(f"{path}: truncated inside a {compression!r} chunk")
+            inner = at + 8
+            for record in records(body, inner, len(body)):
+                if record[2]:
+                    take(*record)
+            return
+        if not complete:
+            return
+        if opcode == 0x03:
+            (schema_id,) = struct.unpack_from("<H", body, 0)
+            schemas[schema_id], _ = text(body, 2)
+        elif opcode == 0x04:
+            channel_id, schema_id = struct.unpack_from("<HH", body, 0)
+            topic, _ = text(body, 4)
+            channels[channel_id] = (topic, schemas.get(schema_id, ""))
+        elif opcode == 0x05:
+            channel_id, _, log_time = struct.unpack_from("<HIQ", body, 0)
+            topic, msgtype = channels[channel_id]
+            if topics is None or topic in topics:
+                messages.append((topic, msgtype, log_time, bytes(body[22:])))
+
     try:
-        topics = {c.topic: c for c in reader.connections}
-        for topic, wanted in ((speed_topic, FLOAT64), (class_topic, UINT8)):
-            if topic not in topics:
-                raise BagError(f"{path}: topic {topic!r} is missing; the bag has {sorted(topics)}")
-            if topics[topic].msgtype != wanted:
-                raise BagError(
-                    f"{path}: topic {topic!r} is {topics[topic].msgtype}, expected {wanted}"
-                )
-        chosen = [topics[speed_topic], topics[class_topic]]
-        events = []
-        try:
-            for connection, stamp, raw in reader.messages(connections=chosen):
-                message = reader.deserialize(raw, connection.msgtype)
-                kind = "speed" if connection.topic == speed_topic else "class"
-                events.append((stamp, kind, message.data))
-        except Exception as error:
-            raise BagError(
-                f"{path}: the bag is damaged ({type(error).__name__}: {error})"
-            ) from None
-        return events
-    finally:
-        reader.close()
+        for record in records(data, len(_MCAP_MAGIC), len(data)):
+            take(*record)
+    except (struct.error, KeyError, UnicodeDecodeError):
+        pass  # the break is inside a record header: keep what came before
+    if not channels:
+        return None
+    messages.sort(key=lambda m: m[2])
+    last = f"{(messages[-1][2] - messages[0][2]) * 1e-9:.1f} s" if messages else "its start"
+    damage = (
+        f"{path.name} is truncated ({len(data)} bytes): read {len(messages)} messages up "
+        f"to the break, {last} after the first"
+    )
+    return BagMessages(messages, {t: m for t, m in channels.values()}, damage)
+
+
+@dataclass(frozen=True)
+class BagInputs:
+    """The speed and class inputs of a bag: ``events`` (stamp ns, "speed" or "class",
+    value) in bag order; ``damage`` as in :class:`BagMessages`."""
+
+    path: Path
+    events: list[tuple[int, str, object]]
+    damage: str | None = None
+
+
+def read_inputs(path: str | Path, speed_topic="/speed", class_topic="/track_class") -> BagInputs:
+    """Read and check a bag's inputs (fast: call it before any long precompute).
+
+    Raises :class:`BagError` naming the problem: not a bag, a topic missing or of the
+    wrong type, a message that does not decode.
+    """
+    path = Path(path)
+    bag = read_messages(path, topics={speed_topic, class_topic})
+    for topic, wanted in ((speed_topic, FLOAT64), (class_topic, UINT8)):
+        if topic not in bag.types:
+            raise BagError(f"{path}: topic {topic!r} is missing; the bag has {sorted(bag.types)}")
+        if bag.types[topic] != wanted:
+            raise BagError(f"{path}: topic {topic!r} is {bag.types[topic]}, expected {wanted}")
+    events = []
+    try:
+        for topic, msgtype, stamp, raw in bag.messages:
+            message = TYPESTORE.deserialize_cdr(raw, msgtype)
+            events.append((stamp, "speed" if topic == speed_topic else "class", message.data))
+    except Exception as error:
+        raise BagError(f"{path}: the bag is damaged ({type(error).__name__}: {error})") from None
+    return BagInputs(path, events, bag.damage)
 
 
 def analyze_bag(
@@ -191,6 +313,7 @@ def analyze_bag(
     speed_topic: str = "/speed",
     class_topic: str = "/track_class",
     node_name: str = "ride_monitor",
+    inputs: BagInputs | None = None,
 ) -> Analysis:
     """Analyse a bag's inputs offline and write the node's outputs (see module docstring).
 
@@ -200,7 +323,8 @@ def analyze_bag(
     the largest expected wheel-unloading peak) and ``<out_bag>.json`` (counters, maxima).
     """
     in_bag, out_bag = Path(in_bag), Path(out_bag)
-    events = _read_inputs(in_bag, speed_topic, class_topic)
+    inputs = inputs or read_inputs(in_bag, speed_topic, class_topic)
+    events = inputs.events
     settings = settings or MonitorSettings(
         grid_mps=(float(predictor.speeds_mps[0]), float(predictor.speeds_mps[-1]))
     )
@@ -278,6 +402,7 @@ def analyze_bag(
                 }
             )
     analysis.counts = dict(sorted(monitor.counts.items()))
+    analysis.damage = inputs.damage
     partial.rename(out_bag)
     _write_summary(out_bag, analysis, channels)
     return analysis
@@ -301,6 +426,7 @@ def _write_summary(out_bag: Path, analysis: Analysis, channels) -> None:
             {
                 "publications": len(analysis.rows),
                 "counts": analysis.counts,
+                "input_damage": analysis.damage,
                 "max_std": {
                     c: max((r[f"{c}_std_mean"] for r in analysis.rows), default=None)
                     for c in channels

@@ -23,6 +23,7 @@ input), exactly as in offline bag analysis, which therefore reproduces the node'
 
 from __future__ import annotations
 
+import difflib
 import signal
 import sys
 import threading
@@ -146,8 +147,10 @@ class RideMonitorNode(Node):
                     floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
                 ),
             )
+        self._refuse_unknown_parameters()
         self._lock = threading.Lock()
         self.predictor = predictor or self._build_predictor()
+        self.predictor.check_cache()  # a read-only or full cache is reported, not fatal
         self.channels = tuple(self.predictor.config.channels)
         self.params = self.predictor.params
         self.monitor = Monitor(self._settings({}))
@@ -194,6 +197,24 @@ class RideMonitorNode(Node):
         )
 
     # ---- set-up -------------------------------------------------------------------
+    def _refuse_unknown_parameters(self) -> None:
+        """A parameter given on the command line or in a params file that this node does
+        not declare is a typo (``speed_grid_kmh`` for ``speeds_kmh``): rclpy would ignore
+        it silently, so refuse it, naming the closest declared one."""
+        declared = set(self._parameters)
+        # rclpy keeps the overrides it was started with here (there is no public accessor)
+        unknown = sorted(set(self._parameter_overrides) - declared)
+        if not unknown:
+            return
+        named = []
+        for name in unknown:
+            close = difflib.get_close_matches(name, declared, n=1)
+            named.append(f"{name!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        raise ValueError(
+            f"unknown parameter {', '.join(named)}; this node declares: "
+            f"{', '.join(sorted(declared))}"
+        )
+
     def _build_predictor(self) -> Predictor:
         path = self.get_parameter("params_file").value
         params = load_parameters(path) if path else monitor_parameters()
@@ -363,6 +384,7 @@ class RideMonitorNode(Node):
                 "track_class": self.monitor.track_class,
                 "spectrum": self._spectrum,
                 "precompute": "failed" if done < 0 else f"{done}/{total} speeds",
+                "cache": self.predictor.cache_problem or "ok",
                 "last_decision": getattr(self.last_decision, "action", "none"),
                 **{k: v for k, v in sorted(self.monitor.counts.items())},
             }
@@ -397,8 +419,9 @@ class RideMonitorNode(Node):
         self.diagnostics_pub.publish(array)
 
     def shutdown(self) -> None:
-        """Stop background work (the precompute stops after its current speed)."""
+        """Stop background work: the precompute's worker processes end now."""
         self._stop.set()
+        self.predictor.cancel()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -412,6 +435,9 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
+    except ValueError as error:  # a bad parameter, refused before any work starts
+        print(f"ridepsd-node: error: {error}", file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.shutdown()

@@ -22,11 +22,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rclpy.node import Node
-from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosgraph_msgs.msg import Clock
 
-from .bags import TYPESTORE, BagError
+from .bags import TYPESTORE, BagError, read_messages
 
 __all__ = ["BagPlayer", "BagRecorder", "LockStep", "ReplayStalled", "message_class"]
 
@@ -114,15 +113,9 @@ class BagPlayer(Node):
         self.lock_step = lock_step
         if not rate > 0:
             raise ValueError(f"rate = {rate!r}: must be > 0")
-        try:
-            with AnyReader([Path(bag)], default_typestore=TYPESTORE) as reader:
-                self.messages = [
-                    (c.topic, c.msgtype, stamp, bytes(raw)) for c, stamp, raw in reader.messages()
-                ]
-        except Exception as error:
-            raise BagError(
-                f"{bag}: cannot read the bag ({type(error).__name__}: {error})"
-            ) from None
+        bag_messages = read_messages(bag)
+        self.messages = bag_messages.messages
+        self.damage = bag_messages.damage  # a truncated bag plays up to its break
         if not self.messages:
             raise BagError(f"{bag}: the bag holds no messages")
         self.rate, self.loop = rate, loop
