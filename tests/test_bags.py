@@ -156,9 +156,20 @@ def test_a_folder_that_is_not_a_bag_is_refused_within_seconds(tmp_path):
     folder.mkdir()
     (folder / "notes.txt").write_text("hello")
     done = subprocess.run(
-        [sys.executable, "-m", "ridepsd_ros.bag_cli", "analyze", str(folder), "--out",
-         str(tmp_path / "out"), "--cache-dir", str(tmp_path / "cache")],
-        capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "ridepsd_ros.bag_cli",
+            "analyze",
+            str(folder),
+            "--out",
+            str(tmp_path / "out"),
+            "--cache-dir",
+            str(tmp_path / "cache"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert done.returncode == 2
     assert "not a rosbag2 bag" in done.stderr

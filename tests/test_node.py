@@ -24,15 +24,28 @@ def predictor(params, tmp_path_factory):
 
 
 class Harness:
-    """Node under test + a helper node on one executor, spun from the test thread."""
+    """Node under test + a helper node on one executor, spun from the test thread.
+
+    The node runs on simulated time that only :meth:`advance` moves, so its rate limit,
+    staleness and diagnostics timer do not depend on how fast this machine is.
+    """
 
     def __init__(self, predictor):
+        from rosgraph_msgs.msg import Clock
+
         from ridepsd_ros.node import RideMonitorNode
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = RideMonitorNode(predictor=predictor, context=self.context)
+        self.node = RideMonitorNode(
+            predictor=predictor,
+            context=self.context,
+            parameter_overrides=[Parameter("use_sim_time", value=True)],
+        )
         self.helper = rclpy.create_node("helper", context=self.context)
+        self.clock = self.helper.create_publisher(Clock, "/clock", 10)
+        self.now_ns = 100 * 10**9
+        self.sent_inputs = 0
         self.received = {"std": [], "psd": [], "diag": [], "wz": [], "unloading": []}
         self.helper.create_subscription(
             Float64, "/ride_monitor/comfort/sperling_wz", self.received["wz"].append, 10
@@ -63,10 +76,24 @@ class Harness:
             lambda: (
                 self.speed.get_subscription_count() > 0
                 and self.track_class.get_subscription_count() > 0
+                and self.clock.get_subscription_count() > 0
             )
         )
+        self.advance(0.0)
 
-    def spin_until(self, condition, timeout_s=5.0):
+    def advance(self, seconds):
+        """Move the simulated time on by ``seconds`` and wait until the node sees it."""
+        from rosgraph_msgs.msg import Clock
+
+        self.now_ns += round(seconds * 1e9)
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(self.now_ns, 10**9)
+        self.clock.publish(message)
+        assert self.spin_until(lambda: self.node.get_clock().now().nanoseconds >= self.now_ns)
+
+    def spin_until(self, condition, timeout_s=30.0):
+        """Spin until ``condition()``; the timeout is a deadline for something that must
+        happen, generous for a busy machine."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
             if condition():
@@ -74,10 +101,36 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.02)
         return condition()
 
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
+    def next_diagnostics(self):
+        """Advance one period of the diagnostics timer; the status published then."""
+
+        def stamped_now():
+            return [
+                d
+                for d in self.received["diag"]
+                if d.header.stamp.sec * 10**9 + d.header.stamp.nanosec >= self.now_ns
+            ]
+
+        self.settle()
+        self.advance(1.0)
+        assert self.spin_until(stamped_now)
+        return stamped_now()[-1].status[0]
+
+    def send_speed(self, value):
+        self.speed.publish(Float64(data=value))
+        self.sent_inputs += 1
+
+    def send_class(self, value):
+        self.track_class.publish(UInt8(data=value))
+        self.sent_inputs += 1
+
+    def settle(self):
+        """Spin until every pending input is taken (nothing else is outstanding then)."""
+        counts = self.node.monitor.counts
+        sent = self.sent_inputs
+        assert self.spin_until(lambda: counts["speed_messages"] + counts["class_messages"] >= sent)
+        for _ in range(5):  # and let the outputs of the last one arrive
+            self.executor.spin_once(timeout_sec=0.01)
 
     def close(self):
         self.node.shutdown()
@@ -95,8 +148,8 @@ def harness(predictor):
 
 
 def test_published_spectra_and_stds_equal_the_predictor_query(harness, predictor):
-    harness.track_class.publish(UInt8(data=5))
-    harness.speed.publish(Float64(data=110 / 3.6))
+    harness.send_class(5)
+    harness.send_speed(110 / 3.6)
     assert harness.spin_until(lambda: harness.received["std"] and harness.received["psd"])
     expected = predictor.query(110 / 3.6, 5)
     channels = harness.node.channels
@@ -111,8 +164,8 @@ def test_published_spectra_and_stds_equal_the_predictor_query(harness, predictor
 
 
 def test_comfort_and_unloading_topics_equal_the_predictor_indicators(harness, predictor):
-    harness.track_class.publish(UInt8(data=4))
-    harness.speed.publish(Float64(data=105 / 3.6))
+    harness.send_class(4)
+    harness.send_speed(105 / 3.6)
     assert harness.spin_until(lambda: harness.received["wz"] and harness.received["unloading"])
     expected = predictor.query(105 / 3.6, 4).indicators
     assert harness.received["wz"][-1].data == expected.sperling_wz
@@ -124,14 +177,12 @@ def test_comfort_and_unloading_topics_equal_the_predictor_indicators(harness, pr
 def test_diagnostics_warn_when_the_sperling_index_passes_its_limit(harness):
     # class 1 at 110 km/h: Wz about 3.3, above the default 2.75 by more than 0.25
     harness.node.set_parameters([Parameter("limit_sperling_wz", value=3.2)])
-    harness.track_class.publish(UInt8(data=1))
-    harness.speed.publish(Float64(data=110 / 3.6))
+    harness.send_class(1)
+    harness.send_speed(110 / 3.6)
     assert harness.spin_until(lambda: harness.node.last_result is not None)
     wz = harness.node.last_result.indicators.sperling_wz
     assert 3.2 < wz < 3.45
-    harness.received["diag"].clear()
-    assert harness.spin_until(lambda: harness.received["diag"], timeout_s=3.0)
-    status = harness.received["diag"][-1].status[0]
+    status = harness.next_diagnostics()
     assert status.level == status.WARN
     assert any(kv.key == "comfort sperling_wz" for kv in status.values)
 
@@ -160,17 +211,17 @@ def test_a_late_joiner_receives_the_frequency_axis(harness, predictor):
     ],
 )
 def test_bad_speeds_publish_nothing_and_are_counted(harness, speed, counter):
-    harness.track_class.publish(UInt8(data=6))
-    harness.speed.publish(Float64(data=speed))
+    harness.send_class(6)
+    harness.send_speed(speed)
     assert harness.spin_until(lambda: harness.node.monitor.counts[counter] == 1)
-    harness.spin_for(0.2)
+    harness.settle()
     assert harness.received["std"] == []
 
 
 def test_bad_class_is_counted_and_the_last_good_class_kept(harness):
-    harness.track_class.publish(UInt8(data=6))
+    harness.send_class(6)
     harness.spin_until(lambda: harness.node.monitor.track_class == 6)
-    harness.track_class.publish(UInt8(data=9))
+    harness.send_class(9)
     assert harness.spin_until(
         lambda: harness.node.monitor.counts["rejected_class_out_of_range"] == 1
     )
@@ -178,22 +229,23 @@ def test_bad_class_is_counted_and_the_last_good_class_kept(harness):
 
 
 def test_standstill_publishes_no_spectrum_and_says_so(harness):
-    harness.track_class.publish(UInt8(data=6))
-    harness.speed.publish(Float64(data=0.0))
+    harness.send_class(6)
+    harness.send_speed(0.0)
 
-    def said_standstill():
-        return any("standstill" in d.status[0].message for d in harness.received["diag"])
-
-    assert harness.spin_until(said_standstill, timeout_s=4.0)
+    assert "standstill" in harness.next_diagnostics().message
     assert harness.received["std"] == []
 
 
 def test_diagnostics_go_stale_without_input(harness):
-    assert harness.spin_until(lambda: harness.received["diag"], timeout_s=3.0)
     from diagnostic_msgs.msg import DiagnosticStatus
 
     # nothing received yet: STALE
-    assert harness.received["diag"][-1].status[0].level == DiagnosticStatus.STALE
+    assert harness.next_diagnostics().level == DiagnosticStatus.STALE
+    # a class, then silence for longer than input_timeout_s (2 s): STALE again
+    harness.send_class(6)
+    assert harness.next_diagnostics().level != DiagnosticStatus.STALE
+    harness.advance(1.5)
+    assert harness.next_diagnostics().level == DiagnosticStatus.STALE
 
 
 def test_invalid_parameters_are_refused_with_a_reason(harness):
@@ -208,44 +260,52 @@ def test_invalid_parameters_are_refused_with_a_reason(harness):
 
 
 def test_nothing_is_published_before_a_class_arrives(harness):
-    harness.speed.publish(Float64(data=110 / 3.6))
+    harness.send_speed(110 / 3.6)
     assert harness.spin_until(lambda: harness.node.monitor.speed_mps is not None)
-    harness.spin_for(0.3)
+    harness.settle()
     assert harness.received["std"] == []
     assert harness.node.last_decision.action == "waiting"
 
 
 def test_updates_faster_than_the_rate_limit_are_held_and_counted(harness):
     harness.node.set_parameters([Parameter("max_rate_hz", value=2.0)])
-    harness.track_class.publish(UInt8(data=6))
-    harness.speed.publish(Float64(data=105 / 3.6))
+    harness.send_class(6)
+    harness.send_speed(105 / 3.6)
     assert harness.spin_until(lambda: len(harness.received["std"]) == 1)
-    harness.speed.publish(Float64(data=115 / 3.6))  # within 0.5 s of the last publication
+    harness.send_speed(115 / 3.6)  # at the same (simulated) time as the last publication
     assert harness.spin_until(lambda: harness.node.monitor.counts["rate_limited"] >= 1)
     assert len(harness.received["std"]) == 1
     # the pending change goes out with the next input after the interval
-    harness.spin_for(0.6)
-    harness.track_class.publish(UInt8(data=6))
-    assert harness.spin_until(lambda: len(harness.received["std"]) == 2, timeout_s=3.0)
+    harness.advance(0.6)
+    harness.send_class(6)
+    assert harness.spin_until(lambda: len(harness.received["std"]) == 2)
 
 
 def test_diagnostics_report_rejections_with_their_counts(harness):
     from diagnostic_msgs.msg import DiagnosticStatus
 
-    harness.track_class.publish(UInt8(data=6))
-    harness.speed.publish(Float64(data=110 / 3.6))
-    harness.speed.publish(Float64(data=math.nan))
+    harness.send_class(6)
+    harness.send_speed(110 / 3.6)
+    harness.send_speed(math.nan)
 
-    def reported():
-        for array in harness.received["diag"]:
-            values = {kv.key: kv.value for kv in array.status[0].values}
-            if (
-                values.get("rejected_speed_not_finite") == "1"
-                and "wheel1_force std t0/mean/min/max" in values
-            ):
-                return array.status[0]
-        return None
-
-    assert harness.spin_until(lambda: reported() is not None, timeout_s=4.0)
+    status = harness.next_diagnostics()
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["rejected_speed_not_finite"] == "1"
+    assert "wheel1_force std t0/mean/min/max" in values
     # class 6 at 110 km/h: wheel-force std 0.34 of the static load, below the 0.5 default
-    assert reported().level == DiagnosticStatus.OK
+    assert status.level == DiagnosticStatus.OK
+
+
+def test_a_node_on_an_unwritable_cache_says_so_and_still_answers(params, tmp_path):
+    (tmp_path / "file").write_text("not a folder")
+    predictor = Predictor(params, SMALL, cache_dir=tmp_path / "file" / "cache")
+    harness = Harness(predictor)  # the node checks its cache at start
+    try:
+        predictor.prepare()  # what the node's background precompute does
+        harness.send_class(6)
+        harness.send_speed(110 / 3.6)
+        assert harness.spin_until(lambda: harness.received["std"])
+        values = {kv.key: kv.value for kv in harness.next_diagnostics().values}
+        assert "cannot be written" in values["cache"]
+    finally:
+        harness.close()
