@@ -1,6 +1,7 @@
 """The main job: a recorded bag through the live node, outputs recorded and plotted."""
 
 import io
+import itertools
 import math
 import os
 import subprocess
@@ -52,7 +53,7 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     assert len(printed) == len(analysis.rows)
     # each row carries the bag time of the input that caused it: from 0, rising
     times = [r["time_s"] for r in analysis.rows]
-    assert times[0] == 0.0 and all(b > a for a, b in zip(times, times[1:], strict=False))
+    assert times[0] == 0.0 and all(b > a for a, b in itertools.pairwise(times))
 
 
 def _synthetic_bag(path):
