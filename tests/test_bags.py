@@ -17,9 +17,9 @@ from ridepsd_ros.bags import (
     FLOAT64,
     TYPESTORE,
     BagError,
-    _write,
     analyze_bag,
     write_demo_bags,
+    write_input_bag,
 )
 
 BAGS = Path(__file__).resolve().parent.parent / "bags"
@@ -51,7 +51,7 @@ def input_bag(tmp_path_factory):
     t = np.arange(0.0, 20.0, 0.1)
     speeds = [(float(a), 100 / 3.6 + 0.3 * a) for a in t] + [(5.05, math.nan), (6.05, -1.0)]
     classes = [(0.0, 6), (10.0, 4), (12.0, 9)]
-    _write(path, speeds, classes)
+    write_input_bag(path, speeds, classes)
     return path
 
 

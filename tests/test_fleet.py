@@ -33,7 +33,7 @@ def fleet(tmp_path_factory):
     shutil.copytree(bags / "run_a", bags / "run_c")
     shutil.copytree(bags / "run_a", bags / "broken")
     (mcap_file,) = (bags / "broken").glob("*.mcap")
-    mcap_file.write_bytes(mcap_file.read_bytes()[: mcap_file.stat().st_size // 2])
+    mcap_file.write_bytes(b"not an MCAP file")  # unreadable (a truncated one is salvaged)
     cache = root / "cache"
     report = analyze_many(str(bags / "*"), root / "out", CONFIG, cache_dir=cache, workers=2)
     return root, report

@@ -17,7 +17,7 @@ pytest.importorskip("matplotlib")
 from rosbags.highlevel import AnyReader
 
 from ridepsd.predictor import Predictor, PredictorConfig
-from ridepsd_ros.bags import TYPESTORE, _write
+from ridepsd_ros.bags import TYPESTORE, write_input_bag
 from ridepsd_ros.main_job import run
 
 SMALL = PredictorConfig(speeds_kmh=(100.0, 120.0), solver="harmonic", n_log=120, f_max_hz=200.0)
@@ -26,7 +26,7 @@ SMALL = PredictorConfig(speeds_kmh=(100.0, 120.0), solver="harmonic", n_log=120,
 def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_path, capsys):
     bag = tmp_path / "drive"
     t = np.arange(0.0, 10.0, 0.1)
-    _write(
+    write_input_bag(
         bag, [(float(a), 100 / 3.6 + 0.5 * a) for a in t] + [(3.05, math.nan)], [(0.0, 6), (5.0, 5)]
     )
     predictor = Predictor(params, SMALL, cache_dir=tmp_path / "cache")
@@ -61,7 +61,7 @@ def _synthetic_bag(path):
     t = np.arange(0.0, 8.0, 0.1)
     speeds = [(float(a), 100 / 3.6 + 0.4 * a) for a in t]
     speeds += [(2.05, math.nan), (2.55, -3.0), (3.05, 500.0), (4.05, 1.0)]
-    _write(path, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
+    write_input_bag(path, speeds, [(0.0, 6), (3.0, 4), (3.5, 0), (6.0, 5)])
     return path
 
 

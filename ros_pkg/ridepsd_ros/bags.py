@@ -35,6 +35,7 @@ __all__ = [
     "read_messages",
     "spectrum_for",
     "write_demo_bags",
+    "write_input_bag",
 ]
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -72,7 +73,12 @@ def _speed_profile_a(t: np.ndarray) -> np.ndarray:
     return speed
 
 
-def _write(path: Path, speeds: list[tuple[float, float]], classes: list[tuple[float, int]]):
+def write_input_bag(
+    path: str | Path, speeds: list[tuple[float, float]], classes: list[tuple[float, int]]
+) -> Path:
+    """Write an input bag: ``speeds`` as (time s, m/s) on ``/speed`` and ``classes`` as
+    (time s, class) on ``/track_class``, times from a fixed epoch (replaced if present)."""
+    path = Path(path)
     if path.exists():
         import shutil
 
@@ -91,6 +97,7 @@ def _write(path: Path, speeds: list[tuple[float, float]], classes: list[tuple[fl
                 writer.write(
                     track, stamp, TYPESTORE.serialize_cdr(UInt8(data=np.uint8(value)), UINT8)
                 )
+    return path
 
 
 def write_demo_bags(directory: str | Path) -> list[Path]:
@@ -107,7 +114,7 @@ def write_demo_bags(directory: str | Path) -> list[Path]:
 
     class_times = np.arange(0.0, duration, 1.0)
     run_a = directory / "run_a"
-    _write(
+    write_input_bag(
         run_a,
         list(zip(t.tolist(), speed.tolist(), strict=True)),
         [(float(s), class_at(s)) for s in class_times],
@@ -132,7 +139,7 @@ def write_demo_bags(directory: str | Path) -> list[Path]:
     classes = [(float(s), 6) for s in np.arange(1.0, 60.0, 1.0)]
     classes += [(5.5, 0), (7.5, 7), (9.5, 255)]  # glitches; no class before t = 1 s
     awkward = directory / "awkward_b"
-    _write(awkward, speeds, classes)
+    write_input_bag(awkward, speeds, classes)
     return [run_a, awkward]
 
 
