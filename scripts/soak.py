@@ -129,7 +129,8 @@ def _in_child(function, *args):
 def soak_bag(args) -> dict:
     from rosbags.highlevel import AnyReader
 
-    from ridepsd_ros.bags import TYPESTORE, output_topics, write_input_bag
+    from ridepsd_ros.bags import TYPESTORE, write_input_bag
+    from ridepsd_ros.topics import output_topics
 
     work = Path(tempfile.mkdtemp(prefix="ridepsd-soak-"))
     bag = write_input_bag(work / "route", *route(args.hours))

@@ -14,13 +14,13 @@ from rosbags.highlevel import AnyReader
 
 from ridepsd.predictor import Predictor, PredictorConfig
 from ridepsd_ros.bags import (
-    FLOAT64,
     TYPESTORE,
     BagError,
     analyze_bag,
     write_demo_bags,
     write_input_bag,
 )
+from ridepsd_ros.topics import FLOAT64
 
 BAGS = Path(__file__).resolve().parent.parent / "bags"
 SMALL = PredictorConfig(speeds_kmh=(100.0, 120.0), solver="harmonic", n_log=120, f_max_hz=200.0)
@@ -212,3 +212,13 @@ def test_a_sqlite3_bag_recorded_elsewhere_is_analysed_like_mcap(input_bag, predi
     a = analyze_bag(input_bag, tmp_path / "from_mcap", predictor)
     b = analyze_bag(sqlite, tmp_path / "from_sqlite", predictor)
     assert a.rows == b.rows and a.counts == b.counts
+
+
+def test_every_psd_label_names_the_psd_unit_of_its_channel():
+    from ridepsd.channels import CHANNELS
+    from ridepsd_ros.topics import psd_label
+
+    # the label once read "[m/s^2^2/Hz]"; a PSD of an acceleration is per m^2/s^4/Hz
+    assert psd_label("body_acc") == "body_acc psd [m^2/s^4/Hz] at t=0"
+    assert psd_label("wheel1_force") == "wheel1_force psd [N^2/Hz] at t=0"
+    assert all("^2^2" not in psd_label(c) for c in CHANNELS)

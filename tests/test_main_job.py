@@ -78,7 +78,8 @@ def _decoded(path, topics):
 def assert_live_equals_offline(bag, predictor, tmp_path, rate):
     """The main job's recorded outputs equal offline analysis of ``bag``: every per-update
     topic, same order, same bag stamps, bit for bit; and every input was taken."""
-    from ridepsd_ros.bags import analyze_bag, output_topics
+    from ridepsd_ros.bags import analyze_bag
+    from ridepsd_ros.topics import output_topics
 
     offline = analyze_bag(bag, tmp_path / "offline", predictor)
     live = run(bag, tmp_path / "live", predictor, rate=rate, stream=io.StringIO())

@@ -25,12 +25,22 @@ from rosbags.typesys import Stores, get_typestore
 from ridepsd.indicators import COMFORT_TOPICS
 from ridepsd.monitor import Monitor, MonitorSettings
 
+from .topics import (
+    ARRAY,
+    FLOAT64,
+    FREQUENCY_LABEL,
+    UINT8,
+    output_topics,
+    psd_label,
+    std_label,
+    unloading_label,
+)
+
 __all__ = [
     "BagError",
     "BagInputs",
     "BagMessages",
     "analyze_bag",
-    "output_topics",
     "read_inputs",
     "read_messages",
     "spectrum_for",
@@ -39,9 +49,6 @@ __all__ = [
 ]
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-FLOAT64 = "std_msgs/msg/Float64"
-UINT8 = "std_msgs/msg/UInt8"
-ARRAY = "std_msgs/msg/Float64MultiArray"
 START_NS = 1_765_000_000 * 1_000_000_000  # an arbitrary fixed epoch: bags are reproducible
 
 
@@ -144,20 +151,6 @@ def write_demo_bags(directory: str | Path) -> list[Path]:
 
 
 # ---- analysis -----------------------------------------------------------------------
-def output_topics(channels, node_name: str = "ride_monitor") -> dict[str, str]:
-    """Every per-update topic of the node (name -> message type), in publication order;
-    what offline analysis writes and a live replay records."""
-    base = f"/{node_name}"
-    return {
-        f"{base}/frequencies": ARRAY,
-        **{f"{base}/psd/{c}": ARRAY for c in channels},
-        f"{base}/std": ARRAY,
-        **{f"{base}/std/{c}": FLOAT64 for c in channels},
-        **{f"{base}/comfort/{name}": FLOAT64 for name in COMFORT_TOPICS},
-        f"{base}/comfort/unloading_ratio_peak": ARRAY,
-    }
-
-
 @dataclass
 class Analysis:
     """What :func:`analyze_bag` found: one row per publication, and the counters
@@ -368,7 +361,7 @@ def analyze_bag(
         comfort = {name: connection[f"{base}/comfort/{name}"] for name in COMFORT_TOPICS}
         unloading = connection[f"{base}/comfort/unloading_ratio_peak"]
         first_stamp = events[0][0] if events else START_NS
-        writer.write(frequencies, first_stamp, array(predictor.frequencies_hz, "frequency_hz"))
+        writer.write(frequencies, first_stamp, array(predictor.frequencies_hz, FREQUENCY_LABEL))
         for stamp, kind, value in events:
             time_s = stamp * 1e-9
             if kind == "speed":
@@ -381,10 +374,9 @@ def analyze_bag(
                 decision.speed_mps, spectrum_for(spectrum_family, decision.track_class)
             )
             for c in channels:
-                unit = result.channels[c].unit
-                writer.write(psd[c], stamp, array(result.psd(c), f"{c} psd [{unit}^2/Hz] at t=0"))
+                writer.write(psd[c], stamp, array(result.psd(c), psd_label(c)))
             means = [result.channels[c].period_std["mean"] for c in channels]
-            writer.write(std, stamp, array(means, "std period mean: " + ",".join(channels)))
+            writer.write(std, stamp, array(means, std_label(channels)))
             for c, value_c in zip(channels, means, strict=True):
                 writer.write(
                     std_each[c], stamp, TYPESTORE.serialize_cdr(Float64(data=value_c), FLOAT64)
@@ -396,8 +388,7 @@ def analyze_bag(
                 )
             peaks = result.indicators.unloading_peaks()
             if peaks:
-                label = "expected peak dP/P0: " + ",".join(peaks)
-                writer.write(unloading, stamp, array(list(peaks.values()), label))
+                writer.write(unloading, stamp, array(list(peaks.values()), unloading_label(peaks)))
             analysis.rows.append(
                 {
                     "time_s": time_s - first_stamp * 1e-9,

@@ -27,9 +27,10 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ridepsd.params import monitor_parameters
 from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
-from .bags import Analysis, output_topics, plot_analysis
+from .bags import Analysis, plot_analysis
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
+from .topics import output_topics
 
 __all__ = ["main", "run"]
 

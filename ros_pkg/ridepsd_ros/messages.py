@@ -6,6 +6,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
+from .topics import FREQUENCY_LABEL, psd_label, std_label, unloading_label
+
 __all__ = [
     "comfort_messages",
     "frequencies_message",
@@ -28,19 +30,18 @@ def _array(values: np.ndarray, label: str) -> Float64MultiArray:
 
 def frequencies_message(frequencies_hz: np.ndarray) -> Float64MultiArray:
     """The frequency axis, Hz."""
-    return _array(frequencies_hz, "frequency_hz")
+    return _array(frequencies_hz, FREQUENCY_LABEL)
 
 
 def psd_message(result, channel: str) -> Float64MultiArray:
     """One-sided PSD per Hz of a channel, labelled with channel and unit."""
-    unit = result.channels[channel].unit
-    return _array(result.psd(channel), f"{channel} psd [{unit}^2/Hz] at t=0")
+    return _array(result.psd(channel), psd_label(channel))
 
 
 def std_message(result, channels: tuple[str, ...]) -> Float64MultiArray:
     """Period-mean std of every channel; the label lists the channels in order."""
     values = [result.channels[c].period_std["mean"] for c in channels]
-    return _array(np.array(values), "std period mean: " + ",".join(channels))
+    return _array(np.array(values), std_label(channels))
 
 
 def std_messages(result, channels: tuple[str, ...]) -> dict[str, Float64]:
@@ -56,7 +57,7 @@ def comfort_messages(result) -> dict[str, Float64]:
 def unloading_message(result) -> Float64MultiArray:
     """Expected peak dP/P0 per wheel over the indicator window; the label lists the wheels."""
     peaks = result.indicators.unloading_peaks()
-    return _array(np.array(list(peaks.values())), "expected peak dP/P0: " + ",".join(peaks))
+    return _array(np.array(list(peaks.values())), unloading_label(peaks))
 
 
 def status(level: int, name: str, message: str, values: dict) -> DiagnosticStatus:
