@@ -18,6 +18,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 demo: $(STAMP)
 	@mkdir -p $(OUT)
+	rm -rf $(OUT)/main_job
 	$(BIN)/python -m ridepsd_ros.main_job --bag bags/run_a --out $(OUT)/main_job --rate 10
 	$(BIN)/ridepsd predict --model moving --speed-kmh 100 --track-class 6 \
 		--json $(OUT)/moving_100kmh_fra6.json --plot $(OUT)/moving_100kmh_fra6.png

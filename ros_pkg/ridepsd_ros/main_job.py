@@ -27,7 +27,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ridepsd.params import monitor_parameters
 from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
-from .bags import Analysis, plot_analysis
+from .bags import Analysis, BagError, plot_analysis, read_inputs
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
 from .topics import output_topics
@@ -174,8 +174,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cache-dir")
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
-    predictor = Predictor(monitor_parameters(), config, cache_dir=args.cache_dir)
+    try:  # everything that can be checked is checked before the (long) precompute
+        if not args.rate > 0:
+            raise ValueError(f"--rate {args.rate:g}: must be > 0")
+        inputs = read_inputs(args.bag)
+        if inputs.damage:
+            print(f"main job: warning: {inputs.damage}", file=sys.stderr)
+        if (Path(args.out) / "outputs").exists():
+            raise BagError(f"{args.out}/outputs exists; choose another --out")
+        config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
+        predictor = Predictor(monitor_parameters(), config, cache_dir=args.cache_dir)
+        problem = predictor.check_cache()
+        if problem:
+            raise ValueError(f"{problem}; give a writable folder with --cache-dir")
+    except ValueError as error:  # BagError included
+        print(f"main job: error: {error}", file=sys.stderr)
+        return 2
     analysis = run(args.bag, args.out, predictor, rate=args.rate)
     replay = analysis.replay
     print(
