@@ -56,7 +56,7 @@ def test_body_bogie_and_sleeper_stds_match_table_4(paper_result):
 
 
 def test_wheel_force_std_is_about_21_kn_not_table_4s_26_kn(paper_result):
-    # two independent computations of this model give 20.5-21.3 kN (DESIGN.md); the
+    # two independent computations of this model give 20.5-21.3 kN (docs/design.md); the
     # paper's 26 189 N is not reproduced and nothing is tuned to reach it
     assert 20.0e3 < paper_result.std("wheel1_force") < 22.0e3
 

@@ -171,7 +171,7 @@ def test_table_4_standard_deviations_at_t0(paper_result, channel, table_4):
 
 def test_wheel_force_std_is_about_21_kn(paper_result):
     # Table 4 prints 26 189 N; two independent computations of this model give
-    # 20.5-21.3 kN (DESIGN.md) and nothing is tuned towards 26 189 N
+    # 20.5-21.3 kN (docs/design.md) and nothing is tuned towards 26 189 N
     assert 20.0e3 < paper_result.std("wheel1_force") < 21.5e3
 
 
@@ -196,7 +196,7 @@ def test_peak_e_sleeper_acceleration_at_another_frequency_than_d(params, paper_m
 
 
 def test_sleeper_varies_over_the_period_and_the_body_does_not(paper_result):
-    # DESIGN.md: the sleeper std changes by ~25 % over a sleeper period, body < 0.1 %
+    # docs/design.md: the sleeper std changes by ~25 % over a sleeper period, body < 0.1 %
     sleeper = paper_result.channels["sleeper1_acc"].period_std
     body = paper_result.channels["body_acc"].period_std
     assert 0.15 < 1 - sleeper["min"] / sleeper["max"] < 0.35

@@ -42,7 +42,7 @@ def test_combined_spectrum_switches_at_one_metre_wavelength_with_a_jump_of_15_8(
     below, above = spectrum.spatial_psd(np.array([switch, np.nextafter(switch, np.inf)]))
     assert below == pytest.approx(american_psd(np.array([switch]), 6)[0], rel=1e-12)
     assert above == pytest.approx(chinese_short_wave_psd(np.array([switch]))[0], rel=1e-9)
-    assert above / below == pytest.approx(15.8, rel=0.01)  # DESIGN.md: the jump is real
+    assert above / below == pytest.approx(15.8, rel=0.01)  # docs/design.md: the jump is real
     assert spectrum.switch_frequencies_hz(SPEED) == pytest.approx((SPEED / 1.0,))
 
 

@@ -162,7 +162,7 @@ def _pinned_pinned_eigenvalue(track):
 def test_pinned_pinned_mode_of_the_papers_track_has_no_damping_at_all(params):
     eigenvalue, w_pp = _pinned_pinned_eigenvalue(params.track)
     assert abs(eigenvalue) == pytest.approx(w_pp, rel=1e-12)
-    # its nodes sit on the damped railpads, so nothing damps it (DESIGN.md pitfall 4):
+    # its nodes sit on the damped railpads, so nothing damps it (docs/design.md pitfall 4):
     # the real part is round-off of a 16x16 eigenproblem with entries up to ~1e8
     assert abs(eigenvalue.real) < 1e-9 * w_pp
 

@@ -9,7 +9,7 @@ T = l / v every wheel moves one cell forward in every frame,
     p_ir(t) = x_i(0) / l - origin_r + t / T        (zeta_i(t) = zeta_i(0) + v t / l)
 
 and at t = T each frame is moved one cell forward by the exact orthogonal map
-``RealRingBasis.shift`` (DESIGN.md pitfall 1).
+``RealRingBasis.shift`` (docs/design.md pitfall 1).
 
 Contact (eq. 30), compression positive, irregularity g_i at wheel i:
 

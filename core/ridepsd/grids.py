@@ -1,6 +1,6 @@
 """Frequency grids for response PSDs and their integration to variances.
 
-A log grid alone misses narrow features (DESIGN.md pitfall 6): the grid adds dense
+A log grid alone misses narrow features (docs/design.md pitfall 6): the grid adds dense
 points around the P2 wheel-track resonance (about 40-70 Hz), around every multiple of
 the sleeper-passing frequency v/l (parametric peaks of the moving model), and both
 sides of every discontinuity of the input spectrum (the 1 m wavelength switch of the

@@ -112,7 +112,7 @@ def compare_moving_model(params: ModelParameters) -> list[PaperRow]:
     """Moving-vehicle model (t = 0) against Table 4 and the section 6.2 peaks.
 
     Includes peak A against the fixed model (paper: 0.0021 % apart) and the Table 4
-    wheel-force std as a reported-only row (not reproduced by this model; DESIGN.md).
+    wheel-force std as a reported-only row (not reproduced by this model; docs/design.md).
     """
     speed, m = PAPER_CASE["speed_mps"], PAPER_CASE["m"]
     spectrum = spectrum_by_name(PAPER_CASE["spectrum"])

@@ -37,7 +37,7 @@ __all__ = [
     "unit_spectrum_response",
 ]
 
-DEFAULT_STEPS_PER_CYCLE = 20  # DESIGN.md pitfall 5: s >= ~20 f_max T
+DEFAULT_STEPS_PER_CYCLE = 20  # docs/design.md pitfall 5: s >= ~20 f_max T
 DEFAULT_SAMPLES = 16
 
 

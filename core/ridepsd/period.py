@@ -3,7 +3,7 @@
 Time stepping (eqs. 39-44) uses Newmark's average-acceleration rule on the coupled
 system ``M u'' + C u' + K(t) u = k_h beta(t) g(t)`` with K(t) = K0 - k_h beta alpha^T.
 Eliminating the acceleration with the equation of motion at t_k (so the state is
-x = (u, u'), and the step uses both load samples g_k and g_{k+1}; DESIGN.md pitfall 2)
+x = (u, u'), and the step uses both load samples g_k and g_{k+1}; docs/design.md pitfall 2)
 one step reads
 
     A_{k+1} u_{k+1} = (a0 M + a1 C - K(t_k)) u_k + a2 M u'_k + k_h (beta_k g_k + beta_{k+1} g_{k+1})
@@ -11,7 +11,7 @@ one step reads
 
 with a0 = 4/dt², a1 = 2/dt, a2 = 4/dt and A_{k+1} = K(t_{k+1}) + a0 M + a1 C. A_{k+1}
 is a rank-4 change of the constant block-diagonal A0, so it is solved with the
-Woodbury identity (DESIGN.md pitfall 9). After s steps the frame shift P is applied.
+Woodbury identity (docs/design.md pitfall 9). After s steps the frame shift P is applied.
 
 - ``Phi = P Phi[T, 0]`` (eq. 44): the homogeneous step applied to the identity.
 - The periodic load vector (eq. 46) ``r_T = P sum_k G_k g_k``, k = 0..s, with
@@ -20,7 +20,7 @@ Woodbury identity (DESIGN.md pitfall 9). After s steps the frame shift P is appl
   sample instants t_q of the period, the frequency-independent maps from the g_k to
   the outputs at t_q, so the pseudo-responses over the whole period cost only matrix
   products per frequency.
-- The complex Schur form ``Phi = U T U^H`` (eq. 54, U unitary; DESIGN.md pitfall 3).
+- The complex Schur form ``Phi = U T U^H`` (eq. 54, U unitary; docs/design.md pitfall 3).
 
 Everything here is real and frequency independent; it is computed once per speed and
 can be saved (:meth:`PeriodMatrices.save`) and loaded (:meth:`PeriodMatrices.load`).

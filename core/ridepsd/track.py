@@ -353,7 +353,7 @@ def chain_matrices(track: TrackParameters, n_cells: int, periodic: bool):
 
 @dataclass(frozen=True)
 class RealRingBasis:
-    """Real Floquet basis of an m-cell ring, for time-domain work (DESIGN.md pitfall 3).
+    """Real Floquet basis of an m-cell ring, for time-domain work (docs/design.md pitfall 3).
 
     The complex Floquet modes of theta_j and theta_{m-j} are conjugate; their real and
     imaginary parts (times sqrt 2) span the same space with real coefficients. Together
@@ -372,7 +372,7 @@ class RealRingBasis:
         Modal damping, 1/s.
     shift : ndarray, (4m, 4m)
         Orthogonal map of modal coordinates when the frame moves one cell forward
-        (new node k = old node k + 1); exact re-referencing (DESIGN.md pitfall 1).
+        (new node k = old node k + 1); exact re-referencing (docs/design.md pitfall 1).
     length_m : float
         Cell length, m.
     """
