@@ -9,11 +9,17 @@
 
   <buildtool_depend>ament_python</buildtool_depend>
 
+  <!-- every interface and library the code imports -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- rosbags, mcap and mcap-ros2-support have no rosdep keys: pip, pinned in
+       pyproject.toml's "ros" extra and constraints.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -177,3 +177,11 @@ def test_ridepsd_bag_reaches_the_ros_package_bag_tools(tmp_path, capsys):
     assert main(["bag", "generate", str(tmp_path)]) == 0
     assert {p.name for p in tmp_path.iterdir()} == {"run_a", "awkward_b"}
     assert "wrote" in capsys.readouterr().out
+
+
+def test_help_lists_the_bag_command_of_the_ros_package(capsys):
+    pytest.importorskip("rosbags")
+    with pytest.raises(SystemExit) as stop:
+        main(["--help"])
+    assert stop.value.code == 0
+    assert "bag" in capsys.readouterr().out.split("positional arguments:")[1]

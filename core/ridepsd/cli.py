@@ -152,6 +152,10 @@ def _build_parser() -> argparse.ArgumentParser:
     validate.add_argument(
         "--out-dir", default="out/montecarlo", help="montecarlo: where table4.md and table4.json go"
     )
+    for entry in _plugins():  # dispatched before argparse (they parse their own options)
+        commands.add_parser(
+            entry.name, help=f"provided by {entry.module}: see 'ridepsd {entry.name} --help'"
+        )
     return parser
 
 
@@ -329,12 +333,17 @@ def _validate_montecarlo(args, params) -> int:
     return 0
 
 
-def _plugin(name: str):
-    """A subcommand another installed package provides (entry point group
-    ``ridepsd.commands``); the core knows nothing of it beyond its name."""
+def _plugins():
+    """Subcommands other installed packages provide (entry point group
+    ``ridepsd.commands``); the core knows nothing of them beyond their names."""
     from importlib.metadata import entry_points
 
-    for entry in entry_points(group="ridepsd.commands"):
+    return list(entry_points(group="ridepsd.commands"))
+
+
+def _plugin(name: str):
+    """The entry function of plugin subcommand ``name``, or None."""
+    for entry in _plugins():
         if entry.name == name:
             return entry.load()
     return None

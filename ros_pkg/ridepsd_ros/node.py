@@ -157,6 +157,7 @@ class RideMonitorNode(Node):
         self._spectrum = self.get_parameter("spectrum").value
         self._check_spectrum()
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
 
         latched = QoSProfile(
             depth=1,
@@ -270,6 +271,7 @@ class RideMonitorNode(Node):
         )
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Validate a change (nothing is applied here: :meth:`_after_set_parameters`)."""
         changes = {p.name: p.value for p in parameters if p.name in _DYNAMIC}
         try:
             settings = self._settings(changes)
@@ -287,9 +289,14 @@ class RideMonitorNode(Node):
                 reason=f"max_speed_mps must not be below the grid's highest speed "
                 f"{settings.grid_mps[1]:.4g} m/s",
             )
-        with self._lock:
-            self.monitor.settings = settings
         return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, parameters) -> None:
+        """Apply an accepted change to the decision logic."""
+        if any(p.name in _DYNAMIC for p in parameters):
+            settings = self._settings({})
+            with self._lock:
+                self.monitor.settings = settings
 
     # ---- inputs ---------------------------------------------------------------------
     @property
