@@ -15,7 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.progress import ProgressBar
 from ridepsd_ros.bags import write_demo_bags
 from ridepsd_ros.fleet_bags import analyze_many
 
@@ -29,7 +30,8 @@ def main():
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     args = parser.parse_args()
     config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds))
-    Predictor(config=config, cache_dir=args.cache_dir).prepare(jobs=2, show_progress=True)
+    with ProgressBar(0, "precompute", "speeds") as bar:
+        Predictor(config=config, cache_dir=args.cache_dir).prepare(jobs=2, progress=bar.progress)
     work = Path(tempfile.mkdtemp(prefix="ridepsd-fleet-bench-"))
     demo = work / "demo"
     write_demo_bags(demo)

@@ -10,9 +10,9 @@ import argparse
 import json
 import statistics
 
-from ridepsd.montecarlo import monte_carlo_samples, track_run
-from ridepsd.params import default_parameters
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.params import default_parameters
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.montecarlo import monte_carlo_samples, track_run
 
 
 def main():

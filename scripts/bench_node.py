@@ -22,8 +22,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, UInt8
 
-from ridepsd.params import default_parameters
-from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.model.params import default_parameters
+from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh
 from ridepsd_ros.node import RideMonitorNode
 
 

@@ -15,14 +15,14 @@ import json
 import statistics
 import time
 
-from ridepsd.channels import CHANNELS
-from ridepsd.coupled import coupled_system
-from ridepsd.fixed import predict_fixed
 from ridepsd.grids import frequency_grid
-from ridepsd.params import default_parameters
-from ridepsd.pem import steps_per_period, unit_spectrum_response
-from ridepsd.period import period_matrices
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.channels import CHANNELS
+from ridepsd.model.params import default_parameters
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.coupled import coupled_system
+from ridepsd.solvers.fixed import predict_fixed
+from ridepsd.solvers.pem import steps_per_period, unit_spectrum_response
+from ridepsd.solvers.period import period_matrices
 
 
 def one_run(params, speed, grid, m, steps):

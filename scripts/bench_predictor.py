@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ridepsd.params import monitor_parameters
-from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.model.params import monitor_parameters
+from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.progress import ProgressBar
 
 
 def main():
@@ -37,7 +38,10 @@ def main():
     config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
     directory = args.cache_dir or tempfile.mkdtemp(prefix="ridepsd-bench-")
     start = time.perf_counter()
-    Predictor(params, config, cache_dir=directory).prepare(jobs=args.jobs, show_progress=True)
+    with ProgressBar(0, "precompute", "speeds") as bar:
+        Predictor(params, config, cache_dir=directory).prepare(
+            jobs=args.jobs, progress=bar.progress
+        )
     cold = time.perf_counter() - start
     warm_times = []
     for _ in range(args.warm_runs):

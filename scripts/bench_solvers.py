@@ -13,10 +13,10 @@ import statistics
 import time
 
 from ridepsd.grids import frequency_grid
-from ridepsd.harmonic import harmonic_model, harmonic_unit_spectrum_response
-from ridepsd.params import default_parameters
-from ridepsd.pem import moving_period_matrices, unit_spectrum_response
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.params import default_parameters
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.harmonic import harmonic_model, harmonic_unit_spectrum_response
+from ridepsd.solvers.pem import moving_period_matrices, unit_spectrum_response
 
 
 def timed(function):

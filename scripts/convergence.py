@@ -10,9 +10,10 @@ added). Prints a Markdown table.
 import numpy as np
 
 from ridepsd.grids import frequency_grid
-from ridepsd.params import default_parameters
-from ridepsd.pem import predict_moving, steps_per_period
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.params import default_parameters
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.moving import predict_moving
+from ridepsd.solvers.pem import steps_per_period
 
 QUANTITIES = ("body_acc", "bogie1_acc", "sleeper1_acc", "ballast1_acc", "wheel1_force")
 

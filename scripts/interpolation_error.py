@@ -18,11 +18,11 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from ridepsd.params import (
+from ridepsd.model.params import (
     MONITOR_RAIL_LOSS_FACTOR,
     monitor_parameters,
 )
-from ridepsd.predictor import (
+from ridepsd.online.predictor import (
     DEFAULT_SPEEDS,
     Predictor,
     PredictorConfig,
@@ -37,7 +37,8 @@ STATS = ("t0", "mean", "min", "max")
 def _stds(result):
     """{channel: [t0, mean, min, max]} of a result."""
     return {
-        name: [c.std, *(c.period_std[k] for k in STATS[1:])] for name, c in result.channels.items()
+        name: [c.std, *(getattr(c.period_std, k) for k in STATS[1:])]
+        for name, c in result.channels.items()
     }
 
 
@@ -66,7 +67,8 @@ def main():
     params = monitor_parameters(args.rail_loss_factor)
     config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver, m=args.m)
     predictor = Predictor(params, config, cache_dir=args.cache_dir)
-    predictor.prepare(jobs=args.jobs, show_progress=True)
+    with ProgressBar(0, "precompute", "speeds") as bar:
+        predictor.prepare(jobs=args.jobs, progress=bar.progress)
     grid = np.asarray(config.speeds_kmh)
     speeds = list(0.5 * (grid[1:] + grid[:-1])) if args.midpoints else args.speeds_kmh
     print(f"rail loss factor {args.rail_loss_factor:g} at 2 kHz, m = {args.m}, {args.solver}\n")

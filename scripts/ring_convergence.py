@@ -11,18 +11,18 @@ for output grids of 1200, 2400 and 4800 log points against 9600 (``--grids``).
         [--rail-loss-factor 0.02]
 
 ``--rail-loss-factor`` sets the rail's loss factor at 2 kHz (stiffness-proportional
-damping); the default is the monitor's (``ridepsd.params.monitor_parameters``), 0 gives
+damping); the default is the monitor's (``ridepsd.model.params.monitor_parameters``), 0 gives
 the paper's undamped rail.
 """
 
 import argparse
 
-from ridepsd.params import (
+from ridepsd.model.params import (
     MONITOR_RAIL_LOSS_FACTOR,
     MONITOR_RAIL_LOSS_FREQUENCY_HZ,
     monitor_parameters,
 )
-from ridepsd.predictor import PredictorConfig, exact_result
+from ridepsd.online.predictor import PredictorConfig, exact_result
 
 STATS = ("mean", "min", "max")
 
@@ -30,7 +30,7 @@ STATS = ("mean", "min", "max")
 def _relative(result, reference, name):
     got, ref = result.channels[name], reference.channels[name]
     out = {"t0": got.std / ref.std - 1}
-    out.update({k: got.period_std[k] / ref.period_std[k] - 1 for k in STATS})
+    out.update({k: getattr(got.period_std, k) / getattr(ref.period_std, k) - 1 for k in STATS})
     return out
 
 

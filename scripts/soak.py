@@ -69,8 +69,8 @@ def _rss_mb(pid="self") -> float:
 
 
 def _child_offline(bag, out, cache):
-    from ridepsd.params import monitor_parameters
-    from ridepsd.predictor import Predictor, PredictorConfig
+    from ridepsd.model.params import monitor_parameters
+    from ridepsd.online.predictor import Predictor, PredictorConfig
     from ridepsd_ros.bags import analyze_bag
 
     predictor = Predictor(monitor_parameters(), PredictorConfig(), cache_dir=cache).prepare(jobs=2)
@@ -87,8 +87,8 @@ def _child_offline(bag, out, cache):
 def _child_live(bag, out, cache, rate):
     import threading
 
-    from ridepsd.params import monitor_parameters
-    from ridepsd.predictor import Predictor, PredictorConfig
+    from ridepsd.model.params import monitor_parameters
+    from ridepsd.online.predictor import Predictor, PredictorConfig
     from ridepsd_ros.main_job import run
 
     predictor = Predictor(monitor_parameters(), PredictorConfig(), cache_dir=cache).prepare(jobs=2)
@@ -139,7 +139,7 @@ def soak_bag(args) -> dict:
     live = _in_child("_child_live", str(bag), str(work / "live"), args.cache_dir, args.rate)
 
     def decoded(path):
-        from ridepsd.channels import CHANNELS
+        from ridepsd.model.channels import CHANNELS
 
         topics = {t for t in output_topics(CHANNELS) if "frequencies" not in t}
         with AnyReader([path], default_typestore=TYPESTORE) as reader:
@@ -172,7 +172,7 @@ def soak_node(args) -> dict:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64, UInt8
 
-    from ridepsd.channels import CHANNELS
+    from ridepsd.model.channels import CHANNELS
 
     env = dict(
         os.environ,

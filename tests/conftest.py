@@ -19,7 +19,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 @pytest.fixture(scope="session")
 def params():
     """The paper's parameter set (Tables 1-2, half model)."""
-    from ridepsd.params import default_parameters
+    from ridepsd.model.params import default_parameters
 
     return default_parameters()
 
@@ -28,7 +28,7 @@ def params():
 def wide_predictor(params, tmp_path_factory):
     """The default grid's 20-400 km/h range in 20 km/h steps, on a light frequency grid
     (fast to compute; the node logic only needs the range covered)."""
-    from ridepsd.predictor import Predictor, PredictorConfig
+    from ridepsd.online.predictor import Predictor, PredictorConfig
 
     speeds = tuple(float(v) for v in range(20, 401, 20))
     config = PredictorConfig(speeds_kmh=speeds, solver="harmonic", n_log=120, f_max_hz=200.0)

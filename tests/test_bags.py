@@ -12,7 +12,7 @@ pytest.importorskip("rosbags")
 
 from rosbags.highlevel import AnyReader
 
-from ridepsd.predictor import Predictor, PredictorConfig
+from ridepsd.online.predictor import Predictor, PredictorConfig
 from ridepsd_ros.bags import (
     TYPESTORE,
     BagError,
@@ -78,7 +78,7 @@ def test_analysis_publishes_what_the_predictor_answers(input_bag, predictor, tmp
         expected = predictor.query(row["speed_mps"], row["track_class"])
         np.testing.assert_allclose(
             message.data,
-            [expected.channels[c].period_std["mean"] for c in SMALL.channels],
+            [expected.channels[c].period_std.mean for c in SMALL.channels],
             rtol=1e-15,
         )
     assert (tmp_path / "out.csv").exists() and (tmp_path / "out.json").exists()
@@ -215,7 +215,7 @@ def test_a_sqlite3_bag_recorded_elsewhere_is_analysed_like_mcap(input_bag, predi
 
 
 def test_every_psd_label_names_the_psd_unit_of_its_channel():
-    from ridepsd.channels import CHANNELS
+    from ridepsd.model.channels import CHANNELS
     from ridepsd_ros.topics import psd_label
 
     # the label once read "[m/s^2^2/Hz]"; a PSD of an acceleration is per m^2/s^4/Hz

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from ridepsd.cli import main
+from ridepsd.app.cli import main
 
 
 def test_predict_fixed_writes_json_and_plot(tmp_path, capsys):

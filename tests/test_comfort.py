@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ridepsd import comfort
+from ridepsd.indicators import comfort
 
 # ISO 2631-1:1997 Table 3, Wd (the same filter as EN 12299's Wd), values x 1000 rounded to
 # three figures: the 1 % tolerance covers that rounding.

@@ -5,11 +5,11 @@ import pytest
 import scipy.sparse
 import scipy.sparse.linalg
 
-from ridepsd.fixed import fixed_transfer_functions, predict_fixed
-from ridepsd.geometry import wheel_positions
-from ridepsd.spectra import spectrum_by_name
-from ridepsd.track import chain_matrices, hermite_shape_functions
-from ridepsd.vehicle import WHEEL_DOFS, vehicle_matrices
+from ridepsd.model.geometry import wheel_positions
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.model.track import chain_matrices, hermite_shape_functions
+from ridepsd.model.vehicle import WHEEL_DOFS, vehicle_matrices
+from ridepsd.solvers.fixed import fixed_transfer_functions, predict_fixed
 
 SPEED = 100 / 3.6
 FRA6 = spectrum_by_name("fra6")

@@ -14,7 +14,7 @@ pytest.importorskip("rosbags")
 
 from rosbags.highlevel import AnyReader
 
-from ridepsd.predictor import PredictorConfig
+from ridepsd.online.predictor import PredictorConfig
 from ridepsd_ros import bag_cli
 from ridepsd_ros.bags import TYPESTORE, write_demo_bags
 from ridepsd_ros.fleet_bags import analyze_many
@@ -112,11 +112,13 @@ def test_a_rerun_does_no_repeated_work(fleet):
 
 
 def test_param_sets_fill_a_shared_cache_and_a_rerun_computes_nothing(tmp_path):
-    from ridepsd import fleet
-    from ridepsd.params import load_parameters
-    from ridepsd.predictor import Predictor
+    from ridepsd.app import fleet
+    from ridepsd.model.params import load_parameters
+    from ridepsd.online.predictor import Predictor
 
-    default = (Path(__file__).parent.parent / "core/ridepsd/data/default_params.toml").read_text()
+    default = (
+        Path(__file__).parent.parent / "core/ridepsd/model/data/default_params.toml"
+    ).read_text()
     sets = tmp_path / "sets"
     sets.mkdir()
     (sets / "paper.toml").write_text(default)
@@ -139,7 +141,7 @@ def test_param_sets_fill_a_shared_cache_and_a_rerun_computes_nothing(tmp_path):
 
 
 def test_precompute_param_sets_refuses_an_empty_folder(tmp_path, capsys):
-    from ridepsd.cli import main
+    from ridepsd.app.cli import main
 
     assert main(["precompute", "--param-sets", str(tmp_path)]) == 2
     assert "no *.toml" in capsys.readouterr().err

@@ -5,17 +5,17 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg
 
-from ridepsd.channels import CHANNELS
 from ridepsd.grids import frequency_grid
-from ridepsd.harmonic import harmonic_model, harmonic_pseudo_responses, moving_point_kernel
-from ridepsd.pem import (
-    UnitSpectrumResponse,
+from ridepsd.model.channels import CHANNELS
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.model.track import chain_matrices, floquet_track, hermite_shape_functions
+from ridepsd.results import UnitSpectrumResponse
+from ridepsd.solvers.harmonic import harmonic_model, harmonic_pseudo_responses, moving_point_kernel
+from ridepsd.solvers.pem import (
     moving_period_matrices,
     pseudo_responses,
     unit_spectrum_response,
 )
-from ridepsd.spectra import spectrum_by_name
-from ridepsd.track import chain_matrices, floquet_track, hermite_shape_functions
 
 FRA6 = spectrum_by_name("fra6")
 
@@ -163,4 +163,6 @@ def test_standard_deviations_of_the_two_solvers_agree_within_0_1_percent(
         a, b = harmonic.channels[name], period.channels[name]
         assert a.std == pytest.approx(b.std, rel=1e-3), name
         for key in ("mean", "min", "max"):
-            assert a.period_std[key] == pytest.approx(b.period_std[key], rel=1e-3), (name, key)
+            assert getattr(a.period_std, key) == pytest.approx(
+                getattr(b.period_std, key), rel=1e-3
+            ), (name, key)

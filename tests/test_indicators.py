@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from ridepsd import comfort, safety
-from ridepsd.fixed import predict_fixed
 from ridepsd.grids import frequency_grid
-from ridepsd.indicators import IndicatorSettings, ride_indicators
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.indicators import comfort, safety
+from ridepsd.indicators.ride import IndicatorSettings, ride_indicators
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.fixed import predict_fixed
 
 
 @pytest.fixture(scope="module")

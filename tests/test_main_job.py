@@ -16,7 +16,7 @@ pytest.importorskip("matplotlib")
 
 from rosbags.highlevel import AnyReader
 
-from ridepsd.predictor import Predictor, PredictorConfig
+from ridepsd.online.predictor import Predictor, PredictorConfig
 from ridepsd_ros.bags import TYPESTORE, write_input_bag
 from ridepsd_ros.main_job import run
 
@@ -44,7 +44,7 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     last = analysis.rows[-1]
     expected = predictor.query(last["speed_mps"], last["track_class"])
     np.testing.assert_allclose(
-        stds[-1].data, [expected.channels[c].period_std["mean"] for c in SMALL.channels], rtol=1e-15
+        stds[-1].data, [expected.channels[c].period_std.mean for c in SMALL.channels], rtol=1e-15
     )
     assert last["sperling_wz"] == expected.indicators.sperling_wz
     assert last["unloading_ratio_peak"] == max(expected.indicators.unloading_peaks().values())

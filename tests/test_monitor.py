@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from ridepsd.monitor import Monitor, MonitorSettings
+from ridepsd.online.monitor import Monitor, MonitorSettings
 
 
 def _running(speed=30.0, track_class=6):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from ridepsd.grids import frequency_grid
-from ridepsd.montecarlo_report import estimate, run_monte_carlo
-from ridepsd.pem import predict_moving
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.moving import predict_moving
+from ridepsd.studies.montecarlo_report import estimate, run_monte_carlo
 
 SPEED = 100 / 3.6
 FRA6 = spectrum_by_name("fra6")
@@ -52,7 +52,7 @@ def test_monte_carlo_agrees_with_pem_within_3_standard_errors(monte_carlo, pem, 
     c = CHANNELS.index(channel)
     mc = estimate(window[c], phase[c, :, 0])
     # the window average over 50 sleeper periods estimates the period-mean variance
-    assert abs(mc.std - pem.channels[channel].period_std["mean"]) < 3 * mc.std_error
+    assert abs(mc.std - pem.channels[channel].period_std.mean) < 3 * mc.std_error
     # the sleeper-over-wheel instants estimate PEM's t = 0
     assert abs(mc.std_t0 - pem.std(channel)) < 3 * mc.std_t0_error
 

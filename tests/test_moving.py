@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from scipy.signal import find_peaks
 
-from ridepsd.coupled import coupled_system
-from ridepsd.fixed import fixed_transfer_functions
 from ridepsd.grids import frequency_grid
-from ridepsd.pem import moving_period_matrices, pseudo_responses, unit_spectrum_response
-from ridepsd.period import PeriodMatrices, newmark_stepper, period_matrices
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.solvers.coupled import coupled_system
+from ridepsd.solvers.fixed import fixed_transfer_functions
+from ridepsd.solvers.pem import moving_period_matrices, pseudo_responses, unit_spectrum_response
+from ridepsd.solvers.period import PeriodMatrices, newmark_stepper, period_matrices
 
 SPEED = 100 / 3.6
 FRA6 = spectrum_by_name("fra6")
@@ -199,10 +199,10 @@ def test_sleeper_varies_over_the_period_and_the_body_does_not(paper_result):
     # docs/design.md: the sleeper std changes by ~25 % over a sleeper period, body < 0.1 %
     sleeper = paper_result.channels["sleeper1_acc"].period_std
     body = paper_result.channels["body_acc"].period_std
-    assert 0.15 < 1 - sleeper["min"] / sleeper["max"] < 0.35
-    assert body["max"] / body["min"] - 1 < 1e-3
+    assert 0.15 < 1 - sleeper.min / sleeper.max < 0.35
+    assert body.max / body.min - 1 < 1e-3
     # wheel 1 above the sleeper (t = 0) is when that sleeper shakes most
-    assert paper_result.std("sleeper1_acc") == pytest.approx(sleeper["max"], rel=0.01)
+    assert paper_result.std("sleeper1_acc") == pytest.approx(sleeper.max, rel=0.01)
 
 
 # --- section 6.3: the influence of speed (fig. 7a) --------------------------------------

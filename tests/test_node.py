@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray, UInt8  # noqa: E402
 
-from ridepsd.predictor import Predictor, PredictorConfig  # noqa: E402
+from ridepsd.online.predictor import Predictor, PredictorConfig  # noqa: E402
 
 SMALL = PredictorConfig(speeds_kmh=(100.0, 120.0), solver="harmonic", n_log=120, f_max_hz=200.0)
 
@@ -156,7 +156,7 @@ def test_published_spectra_and_stds_equal_the_predictor_query(harness, predictor
     std = harness.received["std"][-1]
     assert std.layout.dim[0].label.endswith(",".join(channels))
     np.testing.assert_allclose(
-        std.data, [expected.channels[c].period_std["mean"] for c in channels], rtol=1e-15
+        std.data, [expected.channels[c].period_std.mean for c in channels], rtol=1e-15
     )
     np.testing.assert_allclose(
         harness.received["psd"][-1].data, expected.psd("wheel1_force"), rtol=1e-15

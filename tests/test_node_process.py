@@ -71,8 +71,8 @@ def test_entry_point_answers_over_topics_and_exits_cleanly(tmp_path, stop):
     assert result, f"no std message arrived; node said: {output[-2000:]}"
     assert result["label"].startswith("std period mean: body_acc")
     # the same numbers as the core predictor gives for the same inputs
-    from ridepsd.params import monitor_parameters
-    from ridepsd.predictor import Predictor, PredictorConfig
+    from ridepsd.model.params import monitor_parameters
+    from ridepsd.online.predictor import Predictor, PredictorConfig
 
     predictor = Predictor(
         monitor_parameters(),  # the node's default (empty params_file)
@@ -81,6 +81,6 @@ def test_entry_point_answers_over_topics_and_exits_cleanly(tmp_path, stop):
     ).prepare()
     expected = predictor.query(110 / 3.6, 6)
     assert result["data"][0] == pytest.approx(
-        expected.channels["body_acc"].period_std["mean"], rel=1e-12
+        expected.channels["body_acc"].period_std.mean, rel=1e-12
     )
     assert node.returncode == 0, output[-2000:]

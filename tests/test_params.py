@@ -4,7 +4,7 @@ import tomllib
 
 import pytest
 
-from ridepsd.params import (
+from ridepsd.model.params import (
     MONITOR_RAIL_LOSS_FACTOR,
     ParameterError,
     default_parameter_file,

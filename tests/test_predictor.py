@@ -1,13 +1,15 @@
 """The speed-indexed predictor and its cache."""
 
 import multiprocessing
+import warnings
 
 import numpy as np
 import pytest
 
-from ridepsd.params import monitor_parameters
-from ridepsd.predictor import Predictor, PredictorConfig, exact_result, speed_grid_kmh
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.errors import CacheWarning, UndampedRailWarning
+from ridepsd.model.params import monitor_parameters
+from ridepsd.model.spectra import spectrum_by_name
+from ridepsd.online.predictor import Predictor, PredictorConfig, exact_result, speed_grid_kmh
 
 # 5 km/h steps as on the default grid; the harmonic solver keeps the test fast
 CONFIG = PredictorConfig(speeds_kmh=(90.0, 95.0, 100.0, 105.0, 110.0), solver="harmonic", n_log=600)
@@ -61,10 +63,9 @@ def test_a_damaged_cache_file_is_reported_and_recomputed(params, tmp_path, damag
         target.write_bytes(target.read_bytes()[: target.stat().st_size // 3])
     else:  # the other speed's file under this name
         target.write_bytes(files[1].read_bytes())
-    messages = []
-    again = Predictor(params, SMALL, cache_dir=tmp_path, warn=messages.append)
-    assert len(again.missing_speeds_kmh()) == 1
-    assert messages and "discarded" in messages[0]
+    again = Predictor(params, SMALL, cache_dir=tmp_path)
+    with pytest.warns(CacheWarning, match="discarded"):
+        assert len(again.missing_speeds_kmh()) == 1
     again.prepare()
     _same(reference, again.query(110 / 3.6, 5))
 
@@ -80,7 +81,9 @@ def test_mid_grid_speeds_are_within_1_percent_of_the_exact_computation(params, f
         # (fixed in f) move little over 5 km/h at 100 km/h
         assert a.std == pytest.approx(b.std, rel=0.01), name
         for key in ("mean", "min", "max"):
-            assert a.period_std[key] == pytest.approx(b.period_std[key], rel=0.01), (name, key)
+            assert getattr(a.period_std, key) == pytest.approx(
+                getattr(b.period_std, key), rel=0.01
+            ), (name, key)
 
 
 def test_a_grid_speed_gives_the_exact_result(params, fresh):
@@ -143,9 +146,10 @@ def test_two_processes_filling_one_cache_leave_valid_files(params, tmp_path):
     for worker in workers:
         worker.join(timeout=120)
         assert worker.exitcode == 0
-    messages = []
-    check = Predictor(params, SMALL, cache_dir=tmp_path, warn=messages.append)
-    assert check.missing_speeds_kmh() == [] and messages == []
+    check = Predictor(params, SMALL, cache_dir=tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CacheWarning)  # no file may be discarded
+        assert check.missing_speeds_kmh() == []
     assert not list(tmp_path.glob("*.tmp"))
 
 
@@ -157,19 +161,17 @@ def test_speed_grid_text_forms():
 
 
 def test_the_default_predictor_damps_the_rail_and_an_undamped_one_is_warned_about(tmp_path):
-    from ridepsd.params import default_parameters
+    from ridepsd.model.params import default_parameters
 
-    quiet, warned = [], []
-    assert Predictor(config=SMALL, cache_dir=tmp_path, warn=quiet.append).params == (
-        monitor_parameters()
-    )
-    assert quiet == []
-    Predictor(default_parameters(), SMALL, cache_dir=tmp_path, warn=warned.append)
-    assert len(warned) == 1 and "rail has no damping" in warned[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UndampedRailWarning)
+        assert Predictor(config=SMALL, cache_dir=tmp_path).params == monitor_parameters()
+    with pytest.warns(UndampedRailWarning, match="rail has no damping"):
+        Predictor(default_parameters(), SMALL, cache_dir=tmp_path)
 
 
 def test_the_monitors_rail_damping_leaves_every_channel_but_the_rail_within_0_1_percent():
-    from ridepsd.params import default_parameters
+    from ridepsd.model.params import default_parameters
 
     config = PredictorConfig(speeds_kmh=(100.0,), n_log=300)
     paper = exact_result(default_parameters(), config, 100 / 3.6, 6)
@@ -180,9 +182,8 @@ def test_the_monitors_rail_damping_leaves_every_channel_but_the_rail_within_0_1_
             # std (rail seat under the wheel, a node of that mode) moves little, the
             # period statistics (wheel between sleepers) by several percent
             assert monitor.std(name) == pytest.approx(paper.std(name), rel=0.02)
-            assert monitor.channels[name].period_std["mean"] < paper.channels[name].period_std[
-                "mean"
-            ] * (1 - 0.01)
+            damped, undamped = monitor.channels[name], paper.channels[name]
+            assert damped.period_std.mean < undamped.period_std.mean * (1 - 0.01)
             continue
         # loss factor 2 pi f beta is 5e-4 at the 50 Hz P2 resonance, where these
         # channels have their variance: a relative change of that order at most
@@ -191,7 +192,7 @@ def test_the_monitors_rail_damping_leaves_every_channel_but_the_rail_within_0_1_
 
 def test_edge_strip_integrals_equal_the_trapezoid_band_weights():
     from ridepsd.grids import band_weights
-    from ridepsd.predictor import _Strip
+    from ridepsd.online.predictor import _Strip
 
     rng = np.random.default_rng(1)
     f = np.sort(rng.uniform(1900.0, 2100.0, 300))
@@ -241,12 +242,14 @@ def unwritable_cache(request, tmp_path):
 def test_an_unwritable_cache_is_reported_and_results_are_kept_in_memory(
     params, unwritable_cache, tmp_path
 ):
-    messages = []
-    predictor = Predictor(params, SMALL, cache_dir=unwritable_cache, warn=messages.append)
-    predictor.prepare(jobs=2)  # both speeds computed in worker processes
+    predictor = Predictor(params, SMALL, cache_dir=unwritable_cache)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        predictor.prepare(jobs=2)  # both speeds computed in worker processes
     assert predictor.ready
     assert "cannot be written" in predictor.cache_problem
-    assert len(messages) == 1 and "kept in memory only" in messages[0]
+    said = [w for w in caught if issubclass(w.category, CacheWarning)]
+    assert len(said) == 1 and "kept in memory only" in str(said[0].message)  # said once
     reference = Predictor(params, SMALL, cache_dir=tmp_path / "writable").prepare()
     _same(predictor.query(110 / 3.6, 6), reference.query(110 / 3.6, 6))
 

@@ -5,8 +5,8 @@ import pytest
 import scipy.integrate
 import scipy.signal
 
-from ridepsd.profiles import profile_sample
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.model.profiles import profile_sample
+from ridepsd.model.spectra import spectrum_by_name
 
 SPEED = 100 / 3.6
 BAND = (2 * np.pi * 0.5 / SPEED, 2 * np.pi * 2000 / SPEED)  # wavelengths v/0.5 .. v/2000

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ridepsd.track import chain_matrices, real_ring_basis
+from ridepsd.model.track import chain_matrices, real_ring_basis
 
 M_CELLS = 12
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ridepsd import safety
+from ridepsd.indicators import safety
 
 
 def test_spectral_moments_of_band_limited_white_noise_are_exact():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ridepsd.spectra import (
+from ridepsd.model.spectra import (
     american_psd,
     chinese_short_wave_psd,
     german_psd,

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 import scipy.sparse.linalg
 
-from ridepsd.track import (
+from ridepsd.model.track import (
     cell_matrices,
     chain_matrices,
     floquet_track,
@@ -168,7 +168,7 @@ def test_pinned_pinned_mode_of_the_papers_track_has_no_damping_at_all(params):
 
 
 def test_rail_stiffness_damping_gives_the_pinned_pinned_mode_its_loss_factor():
-    from ridepsd.params import MONITOR_RAIL_LOSS_FACTOR, monitor_parameters
+    from ridepsd.model.params import MONITOR_RAIL_LOSS_FACTOR, monitor_parameters
 
     track = monitor_parameters().track
     eigenvalue, w_pp = _pinned_pinned_eigenvalue(track)

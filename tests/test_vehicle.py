@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ridepsd.vehicle import WHEEL_DOFS, vehicle_matrices
+from ridepsd.model.vehicle import WHEEL_DOFS, vehicle_matrices
 
 FREE = [0, 1, 2, 3, 4, 5]  # body and bogie dofs; the wheels are clamped on a rigid track
 

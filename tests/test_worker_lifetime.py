@@ -9,12 +9,14 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
 
-from ridepsd.params import monitor_parameters
-from ridepsd.predictor import Predictor, PredictorConfig
+from ridepsd.errors import CacheWarning
+from ridepsd.model.params import monitor_parameters
+from ridepsd.online.predictor import Predictor, PredictorConfig
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 
@@ -123,7 +125,7 @@ def test_a_precompute_killed_mid_way_leaves_a_valid_cache_and_resumes(tmp_path):
     command = [
         sys.executable,
         "-m",
-        "ridepsd.cli",
+        "ridepsd.app.cli",
         "precompute",
         "--speeds",
         "100:160:20",  # 4 speeds: the rerun computes what the killed run left
@@ -144,10 +146,11 @@ def test_a_precompute_killed_mid_way_leaves_a_valid_cache_and_resumes(tmp_path):
             first.kill()
         first.communicate(timeout=30)
     config = PredictorConfig(speeds_kmh=(100.0, 120.0, 140.0, 160.0))
-    warnings = []
-    check = Predictor(monitor_parameters(), config, cache_dir=tmp_path, warn=warnings.append)
-    done_before = len(config.speeds_kmh) - len(check.missing_speeds_kmh())
-    assert done_before >= 1 and warnings == []  # every finished file verifies
+    check = Predictor(monitor_parameters(), config, cache_dir=tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CacheWarning)  # every finished file verifies
+        done_before = len(config.speeds_kmh) - len(check.missing_speeds_kmh())
+    assert done_before >= 1
     # a torn temporary file never takes a final name; the rerun computes only the rest
     rerun = subprocess.run(command, capture_output=True, text=True, timeout=900)
     assert rerun.returncode == 0, rerun.stderr

@@ -59,6 +59,18 @@ def frequency_grid(
     points_per_bay : int
         With ``speed_mps`` and ``sleeper_spacing_m``: points every v / (N l) Hz from
         :data:`WAVENUMBER_GRID_FROM_HZ` up (0: none).
+
+    Returns
+    -------
+    ndarray, (n_freq,)
+        Strictly increasing frequencies, Hz.
+
+    Examples
+    --------
+    >>> from ridepsd import frequency_grid
+    >>> grid = frequency_grid(0.5, 2000.0, 1200)
+    >>> grid.size, float(grid[0]), float(grid[-1])
+    (1801, 0.5, 2000.0)
     """
     if not (0.0 < f_min_hz < f_max_hz) or not np.isfinite(f_max_hz):
         raise ValueError(f"band ({f_min_hz!r}, {f_max_hz!r}) Hz: need 0 < f_min < f_max")

@@ -14,7 +14,11 @@ class ProgressBar:
     On a terminal the bar is redrawn in place; in a log or CI (``stream`` not a TTY) a
     plain line is written at most every ``every_s`` seconds and at the end, so a log
     holds a few lines instead of one carriage-return line per update. Writes to
-    ``stream`` (stderr by default); ``enabled=False`` makes it silent.
+    ``stream`` (stderr by default); ``enabled=False`` makes it silent. As a context
+    manager it ends the line on exit::
+
+        with ProgressBar(0, "precompute", "speeds") as bar:
+            predictor.prepare(jobs=2, progress=bar.progress)
     """
 
     def __init__(
@@ -61,6 +65,12 @@ class ProgressBar:
         """A ``progress(done, total)`` callback: show ``done`` of a total known late."""
         self.total = max(int(total), 1)
         self.update(done)
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def close(self) -> None:
         """End the line (on a terminal)."""

@@ -15,8 +15,10 @@ import os
 import sys
 from pathlib import Path
 
-from ridepsd.predictor import DEFAULT_SPEEDS
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.errors import route_warnings
+from ridepsd.model.spectra import check_spectrum_family
+from ridepsd.online.predictor import DEFAULT_SPEEDS
+from ridepsd.progress import ProgressBar
 
 from .bags import BagError, analyze_bag, plot_analysis, read_inputs, write_demo_bags
 
@@ -25,6 +27,7 @@ __all__ = ["main"]
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ridepsd-bag``; returns the exit code."""
+    route_warnings(lambda text: print(f"ridepsd-bag: warning: {text}", file=sys.stderr))
     parser = argparse.ArgumentParser(prog="ridepsd bag", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     generate = commands.add_parser("generate", help="write the demo bags run_a and awkward_b")
@@ -62,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
             for path in write_demo_bags(args.directory):
                 print(f"wrote {path}")
             return 0
-        from ridepsd.predictor import Predictor, PredictorConfig, speed_grid_kmh
+        from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh
 
         config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
         if args.command == "analyze-many":
@@ -76,14 +79,13 @@ def main(argv: list[str] | None = None) -> int:
         predictor = Predictor(
             config=config,
             cache_dir=args.cache_dir,
-            warn=lambda m: print(f"ridepsd-bag: warning: {m}", file=sys.stderr),
         )
         problem = predictor.check_cache()
         if problem:
             raise BagError(f"{problem}; give a writable folder with --cache-dir")
-        if args.spectrum not in ("fra", "fra_only"):
-            spectrum_by_name(args.spectrum)  # raises with the allowed names
-        predictor.prepare(jobs=args.jobs, show_progress=True)
+        check_spectrum_family(args.spectrum)
+        with ProgressBar(0, "precompute", "speeds") as bar:
+            predictor.prepare(jobs=args.jobs, progress=bar.progress)
         analysis = analyze_bag(
             args.in_bag, args.out, predictor, inputs=inputs, **_analysis_options(args)
         )
@@ -107,8 +109,6 @@ def _analysis_options(args) -> dict:
 
 
 def _analyze_many(args, config) -> int:
-    from ridepsd.progress import ProgressBar
-
     from .fleet_bags import analyze_many
 
     bar = ProgressBar(0, "analyze", "bags")

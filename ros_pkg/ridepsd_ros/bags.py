@@ -4,8 +4,8 @@
   MCAP bags of ``speed`` (Float64, m/s, 10 Hz) and ``track_class`` (UInt8, 1 Hz) as a
   train-monitoring stack records them.
 - :func:`analyze_bag` feeds a bag's inputs through the same decision logic as the node
-  (:class:`ridepsd.monitor.Monitor`, with the node's spectrum mapping) and the core
-  :class:`ridepsd.predictor.Predictor`, and writes an output bag with the node's topics
+  (:class:`ridepsd.online.monitor.Monitor`, with the node's spectrum mapping) and the core
+  :class:`ridepsd.online.predictor.Predictor`, and writes an output bag with the node's topics
   and types stamped with the input times, plus a CSV and JSON summary and a plot.
 """
 
@@ -22,8 +22,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from ridepsd.indicators import COMFORT_TOPICS
-from ridepsd.monitor import Monitor, MonitorSettings
+from ridepsd.indicators.ride import COMFORT_TOPICS
+from ridepsd.model.spectra import spectrum_for_class
+from ridepsd.online.monitor import Monitor, MonitorSettings
 
 from .topics import (
     ARRAY,
@@ -43,7 +44,6 @@ __all__ = [
     "analyze_bag",
     "read_inputs",
     "read_messages",
-    "spectrum_for",
     "write_demo_bags",
     "write_input_bag",
 ]
@@ -54,11 +54,6 @@ START_NS = 1_765_000_000 * 1_000_000_000  # an arbitrary fixed epoch: bags are r
 
 class BagError(ValueError):
     """A bag cannot be analysed (missing topic, wrong type, unreadable file)."""
-
-
-def spectrum_for(family: str, track_class: int) -> str:
-    """The spectrum name the node uses for a track class (``fra``, ``fra_only`` or a name)."""
-    return {"fra": f"fra{track_class}", "fra_only": f"fra{track_class}_only"}.get(family, family)
 
 
 # ---- recorded inputs --------------------------------------------------------------------
@@ -371,11 +366,11 @@ def analyze_bag(
             if not decision.publish:
                 continue
             result = predictor.query(
-                decision.speed_mps, spectrum_for(spectrum_family, decision.track_class)
+                decision.speed_mps, spectrum_for_class(spectrum_family, decision.track_class)
             )
             for c in channels:
                 writer.write(psd[c], stamp, array(result.psd(c), psd_label(c)))
-            means = [result.channels[c].period_std["mean"] for c in channels]
+            means = [result.channels[c].period_std.mean for c in channels]
             writer.write(std, stamp, array(means, std_label(channels)))
             for c, value_c in zip(channels, means, strict=True):
                 writer.write(
@@ -444,7 +439,7 @@ def plot_analysis(
 ) -> None:
     """std over time of a few channels, Sperling's Wz and the expected unloading peak,
     with speed and class (PNG)."""
-    from ridepsd.result import pyplot
+    from ridepsd.results import pyplot
 
     plt = pyplot(headless=True)
     t = [r["time_s"] for r in analysis.rows]

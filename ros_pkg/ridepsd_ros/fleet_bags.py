@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ridepsd.fleet import dask_client
-from ridepsd.indicators import COMFORT_TOPICS
-from ridepsd.predictor import Predictor, PredictorConfig, precompute_speed
+from ridepsd.app.fleet import dask_client
+from ridepsd.indicators.ride import COMFORT_TOPICS
+from ridepsd.online.predictor import Predictor, PredictorConfig, precompute_speed
 
 from .bags import BagError, analyze_bag, plot_analysis
 
@@ -230,7 +230,7 @@ def write_summary(out: Path, keys: dict, failed: dict, limits: FleetLimits) -> d
 
 def _overview(path: Path, bags: dict, errors: dict) -> None:
     """Per bag: Sperling Wz and expected peak dP/P0 as p50-p95 bars with the maximum."""
-    from ridepsd.result import pyplot
+    from ridepsd.results import pyplot
 
     plt = pyplot(headless=True)
     names = list(bags)

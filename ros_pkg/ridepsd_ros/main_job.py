@@ -24,8 +24,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ridepsd.params import monitor_parameters
-from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.errors import route_warnings
+from ridepsd.model.params import monitor_parameters
+from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.progress import ProgressBar
 
 from .bags import Analysis, BagError, plot_analysis, read_inputs
 from .node import RideMonitorNode
@@ -58,7 +60,8 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     analysis = Analysis()
     sim_time = [Parameter("use_sim_time", value=True)]
     try:
-        predictor.prepare(jobs=os.cpu_count() or 1, show_progress=True)
+        with ProgressBar(0, "precompute", "speeds") as bar:
+            predictor.prepare(jobs=os.cpu_count() or 1, progress=bar.progress)
         node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=sim_time)
         channels = node.channels
         # what offline analysis writes (the latched frequency axis is published before
@@ -173,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speeds", default=DEFAULT_SPEEDS, help="predictor grid, km/h")
     parser.add_argument("--cache-dir")
     args = parser.parse_args(argv)
+    route_warnings(lambda text: print(f"main job: warning: {text}", file=sys.stderr))
     start = time.perf_counter()
     try:  # everything that can be checked is checked before the (long) precompute
         if not args.rate > 0:

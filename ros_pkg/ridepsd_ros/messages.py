@@ -40,13 +40,13 @@ def psd_message(result, channel: str) -> Float64MultiArray:
 
 def std_message(result, channels: tuple[str, ...]) -> Float64MultiArray:
     """Period-mean std of every channel; the label lists the channels in order."""
-    values = [result.channels[c].period_std["mean"] for c in channels]
+    values = [result.channels[c].period_std.mean for c in channels]
     return _array(np.array(values), std_label(channels))
 
 
 def std_messages(result, channels: tuple[str, ...]) -> dict[str, Float64]:
     """Per channel: the period-mean std as a Float64."""
-    return {c: Float64(data=float(result.channels[c].period_std["mean"])) for c in channels}
+    return {c: Float64(data=float(result.channels[c].period_std.mean)) for c in channels}
 
 
 def comfort_messages(result) -> dict[str, Float64]:

@@ -1,7 +1,7 @@
 """The ride-monitor node: speed and track class in, predicted PSDs and stds out.
 
-Thin: parse message -> :class:`ridepsd.monitor.Monitor` decides -> the core
-:class:`ridepsd.predictor.Predictor` answers -> build messages. Topics (relative names,
+Thin: parse message -> :class:`ridepsd.online.monitor.Monitor` decides -> the core
+:class:`ridepsd.online.predictor.Predictor` answers -> build messages. Topics (relative names,
 remappable):
 
 - in: ``speed`` (std_msgs/Float64, m/s), ``track_class`` (std_msgs/UInt8, FRA 1..6)
@@ -42,12 +42,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
-from ridepsd.channels import CHANNELS
-from ridepsd.indicators import COMFORT_TOPICS, IndicatorSettings
-from ridepsd.monitor import Monitor, MonitorSettings
-from ridepsd.params import load_parameters, monitor_parameters
-from ridepsd.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
-from ridepsd.spectra import spectrum_by_name
+from ridepsd.errors import NotPreparedError, route_warnings
+from ridepsd.indicators.ride import COMFORT_TOPICS, IndicatorSettings
+from ridepsd.model.channels import CHANNELS
+from ridepsd.model.params import load_parameters, monitor_parameters
+from ridepsd.model.spectra import check_spectrum_family, spectrum_for_class
+from ridepsd.online.monitor import Monitor, MonitorSettings
+from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 from . import messages
 
@@ -155,7 +156,7 @@ class RideMonitorNode(Node):
         self.params = self.predictor.params
         self.monitor = Monitor(self._settings({}))
         self._spectrum = self.get_parameter("spectrum").value
-        self._check_spectrum()
+        check_spectrum_family(self._spectrum)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
 
@@ -235,7 +236,6 @@ class RideMonitorNode(Node):
             params,
             config,
             cache_dir=cache,
-            warn=lambda text: self.get_logger().warning(text),
             indicator_settings=IndicatorSettings(
                 window_s=self.get_parameter("indicator_window_s").value
             ),
@@ -254,10 +254,6 @@ class RideMonitorNode(Node):
         self.progress = (done, total)
         if self._stop.is_set():
             raise KeyboardInterrupt  # leave the precompute loop at shutdown
-
-    def _check_spectrum(self) -> None:
-        if self._spectrum not in ("fra", "fra_only"):
-            spectrum_by_name(self._spectrum)  # raises with the allowed names
 
     def _settings(self, changes: dict) -> MonitorSettings:
         value = lambda name: changes.get(name, self.get_parameter(name).value)  # noqa: E731
@@ -329,13 +325,10 @@ class RideMonitorNode(Node):
             return
         if not decision.publish:
             return
-        spectrum = {
-            "fra": f"fra{decision.track_class}",
-            "fra_only": f"fra{decision.track_class}_only",
-        }.get(self._spectrum, self._spectrum)
+        spectrum = spectrum_for_class(self._spectrum, decision.track_class)
         try:
             result = self.predictor.query(decision.speed_mps, spectrum)
-        except RuntimeError as error:  # needed speeds still being computed
+        except NotPreparedError as error:  # needed speeds still being computed
             self.monitor.published = None  # publish as soon as they are ready
             self.monitor.counts["not_ready"] += 1
             self.get_logger().info(str(error), throttle_duration_sec=5.0)
@@ -358,13 +351,11 @@ class RideMonitorNode(Node):
     def _level(self, result) -> tuple[int, str]:
         body_limit = self.get_parameter("limit_body_acc_mps2").value
         ratio_limit = self.get_parameter("limit_wheel_force_ratio").value
-        body = (
-            result.channels["body_acc"].period_std["max"] if "body_acc" in result.channels else 0.0
-        )
+        body = result.channels["body_acc"].period_std.max if "body_acc" in result.channels else 0.0
         forces = [
-            result.channels[c].period_std["max"] / self.params.static_wheel_load_n
+            result.channels[c].period_std.max / self.params.static_wheel_load_n
             for c in result.channels
-            if c.endswith("_force")
+            if CHANNELS[c].kind == "contact_force"
         ]
         ratio = max(forces, default=0.0)
         wz_limit = self.get_parameter("limit_sperling_wz").value
@@ -417,8 +408,8 @@ class RideMonitorNode(Node):
                 )
                 for name, c in self.last_result.channels.items():
                     values[f"{name} std t0/mean/min/max"] = (
-                        f"{c.std:.6g}/{c.period_std['mean']:.6g}/"
-                        f"{c.period_std['min']:.6g}/{c.period_std['max']:.6g} {c.unit}"
+                        f"{c.std:.6g}/{c.period_std.mean:.6g}/"
+                        f"{c.period_std.min:.6g}/{c.period_std.max:.6g} {c.unit}"
                     )
             array = DiagnosticArray()
             array.header.stamp = self.get_clock().now().to_msg()
@@ -434,6 +425,8 @@ class RideMonitorNode(Node):
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ridepsd-node`` and ``python -m ridepsd_ros`` (takes --ros-args)."""
     rclpy.init(args=argv if argv is not None else sys.argv)
+    logger = rclpy.logging.get_logger("ride_monitor")
+    route_warnings(logger.warning)  # the core's warnings (cache, undamped rail) in the log
     # SIGTERM (service managers) ends the node like SIGINT: clean shutdown, exit 0
     signal.signal(signal.SIGTERM, lambda signum, frame: rclpy.try_shutdown())
     node = None

@@ -3,8 +3,8 @@ builders, offline bag analysis and the main job (no ROS imports)."""
 
 from __future__ import annotations
 
-from ridepsd.channels import CHANNELS
-from ridepsd.indicators import COMFORT_TOPICS
+from ridepsd.indicators.ride import COMFORT_TOPICS
+from ridepsd.model.channels import CHANNELS
 
 __all__ = [
     "ARRAY",

@@ -1,0 +1,2 @@
+"""Applications: the ``ridepsd`` command line (``cli``) and fleet runs on Dask
+(``fleet``)."""

@@ -1,0 +1,83 @@
+"""Response channels: stable snake_case names, units and what each one measures.
+
+The same names are used in the Python API, the CLI, JSON output and ROS topic names.
+Track channels ``rail1_*``, ``sleeper1_*``, ``ballast1_*`` are under wheel 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["CHANNELS", "KINDS", "Channel", "channel"]
+
+
+KINDS = ("vehicle", "contact_force", "rail", "sleeper", "ballast")
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A response quantity: ``name``, SI ``unit``, a one-line ``description``, and what
+    it is: ``kind`` (one of :data:`KINDS`: a vehicle degree of freedom's acceleration, a
+    wheel-rail contact force, or the rail, sleeper or ballast acceleration under wheel 1)
+    and, for a contact force, its ``wheel`` (0-based, 0 = leading)."""
+
+    name: str
+    unit: str
+    description: str
+    kind: str = "vehicle"
+    wheel: int | None = None
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"kind = {self.kind!r}; allowed: {', '.join(KINDS)}")
+        if (self.kind == "contact_force") != (self.wheel is not None):
+            raise ValueError(f"{self.name}: a wheel index goes with contact forces only")
+
+    @property
+    def psd_unit(self) -> str:
+        """Unit of the one-sided per-Hz PSD of this channel."""
+        squared = {"m/s^2": "m^2/s^4", "rad/s^2": "rad^2/s^4", "N": "N^2"}[self.unit]
+        return f"{squared}/Hz"
+
+
+CHANNELS: dict[str, Channel] = {
+    c.name: c
+    for c in (
+        Channel("body_acc", "m/s^2", "car-body vertical (bounce) acceleration"),
+        Channel("body_pitch_acc", "rad/s^2", "car-body pitch acceleration"),
+        Channel("bogie1_acc", "m/s^2", "leading bogie vertical acceleration"),
+        Channel("bogie2_acc", "m/s^2", "trailing bogie vertical acceleration"),
+        Channel("wheel1_acc", "m/s^2", "leading wheelset vertical acceleration"),
+        *(
+            Channel(
+                f"wheel{i + 1}_force",
+                "N",
+                f"dynamic wheel-rail contact force, wheel {i + 1}",
+                kind="contact_force",
+                wheel=i,
+            )
+            for i in range(4)
+        ),
+        Channel("rail1_acc", "m/s^2", "rail vertical acceleration under wheel 1", kind="rail"),
+        Channel(
+            "sleeper1_acc",
+            "m/s^2",
+            "vertical acceleration of the sleeper under wheel 1",
+            kind="sleeper",
+        ),
+        Channel(
+            "ballast1_acc",
+            "m/s^2",
+            "vertical acceleration of the ballast under wheel 1",
+            kind="ballast",
+        ),
+    )
+}
+
+
+def channel(name: str) -> Channel:
+    """Channel by name; ValueError lists the valid names."""
+    try:
+        return CHANNELS[name]
+    except KeyError:
+        raise ValueError(f"unknown channel {name!r}; allowed: {', '.join(CHANNELS)}") from None

@@ -1,0 +1,103 @@
+"""The 10-dof half vehicle of fig. 1 (eq. 26): mass, damping and stiffness matrices.
+
+Degrees of freedom (vertical displacements positive **up**, pitch in rad, x positive
+in the direction of travel, the vertical displacement of a rigid body at x being
+``z + x * phi``)::
+
+    0 body bounce      1 body pitch
+    2 bogie 1 bounce   3 bogie 1 pitch     (bogie 1 leading, at x = +l_c)
+    4 bogie 2 bounce   5 bogie 2 pitch     (bogie 2 at x = -l_c)
+    6..9 wheelsets 1..4 bounce             (wheel 1 leading, at x = l_c + l_t)
+
+Each primary spring/damper pair connects a bogie end to a wheelset, each secondary pair
+a body point above a bogie centre to that bogie. The wheel-rail forces act on dofs 6..9
+(eq. 27).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ridepsd.model.params import VehicleParameters
+
+__all__ = [
+    "ACCELERATION_CHANNEL_DOFS",
+    "BODY_BOUNCE",
+    "BODY_PITCH",
+    "BOGIE_BOUNCE",
+    "BOGIE_PITCH",
+    "N_VEHICLE_DOF",
+    "WHEEL_DOFS",
+    "VehicleMatrices",
+    "vehicle_matrices",
+]
+
+N_VEHICLE_DOF = 10
+BODY_BOUNCE, BODY_PITCH = 0, 1
+BOGIE_BOUNCE = (2, 4)
+BOGIE_PITCH = (3, 5)
+WHEEL_DOFS = (6, 7, 8, 9)
+# vehicle acceleration channels (see ridepsd.model.channels) and the dof each one reads
+ACCELERATION_CHANNEL_DOFS = {
+    "body_acc": BODY_BOUNCE,
+    "body_pitch_acc": BODY_PITCH,
+    "bogie1_acc": BOGIE_BOUNCE[0],
+    "bogie2_acc": BOGIE_BOUNCE[1],
+    "wheel1_acc": WHEEL_DOFS[0],
+}
+
+
+@dataclass(frozen=True)
+class VehicleMatrices:
+    """Vehicle matrices, each (10, 10): mass (kg, kg m²), damping, stiffness (SI)."""
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+
+    def dynamic_stiffness(self, angular_frequency_rad_s: np.ndarray) -> np.ndarray:
+        """K + i w C - w² M for each w: shape (n_freq, 10, 10), complex."""
+        w = np.asarray(angular_frequency_rad_s, dtype=float)[:, None, None]
+        return self.stiffness - w**2 * self.mass + 1j * w * self.damping
+
+
+def _connection(n_dof: int, upper: dict[int, float], lower: dict[int, float]) -> np.ndarray:
+    """Relative displacement vector (upper point minus lower point) of one spring."""
+    vector = np.zeros(n_dof)
+    for dof, weight in upper.items():
+        vector[dof] += weight
+    for dof, weight in lower.items():
+        vector[dof] -= weight
+    return vector
+
+
+def vehicle_matrices(vehicle: VehicleParameters) -> VehicleMatrices:
+    """Mass, damping and stiffness of the half vehicle (eq. 26)."""
+    l_c = 0.5 * vehicle.bogie_spacing_m
+    l_t = 0.5 * vehicle.wheelset_spacing_m
+    mass = np.diag(
+        [
+            vehicle.body_mass_kg,
+            vehicle.body_pitch_inertia_kgm2,
+            vehicle.bogie_mass_kg,
+            vehicle.bogie_pitch_inertia_kgm2,
+            vehicle.bogie_mass_kg,
+            vehicle.bogie_pitch_inertia_kgm2,
+            *[vehicle.wheelset_mass_kg] * 4,
+        ]
+    )
+    stiffness = np.zeros((N_VEHICLE_DOF, N_VEHICLE_DOF))
+    damping = np.zeros((N_VEHICLE_DOF, N_VEHICLE_DOF))
+    for bogie, x_bogie in enumerate((+l_c, -l_c)):
+        z_t, phi_t = BOGIE_BOUNCE[bogie], BOGIE_PITCH[bogie]
+        secondary = _connection(N_VEHICLE_DOF, {BODY_BOUNCE: 1.0, BODY_PITCH: x_bogie}, {z_t: 1.0})
+        stiffness += vehicle.secondary_stiffness_n_per_m * np.outer(secondary, secondary)
+        damping += vehicle.secondary_damping_ns_per_m * np.outer(secondary, secondary)
+        for end, x_wheel in enumerate((+l_t, -l_t)):
+            wheel = WHEEL_DOFS[2 * bogie + end]
+            primary = _connection(N_VEHICLE_DOF, {z_t: 1.0, phi_t: x_wheel}, {wheel: 1.0})
+            stiffness += vehicle.primary_stiffness_n_per_m * np.outer(primary, primary)
+            damping += vehicle.primary_damping_ns_per_m * np.outer(primary, primary)
+    return VehicleMatrices(mass=mass, damping=damping, stiffness=stiffness)

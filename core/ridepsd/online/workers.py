@@ -1,0 +1,67 @@
+"""Worker processes that never outlive the process that started them.
+
+:func:`worker_pool` is a :class:`concurrent.futures.ProcessPoolExecutor` whose workers
+
+- die with their parent, whatever ends it (SIGKILL and the OOM killer included): on
+  Linux the kernel sends them SIGKILL when the parent goes (``PR_SET_PDEATHSIG``), and
+  everywhere a watchdog thread ends a worker whose parent process has changed;
+- end on SIGTERM (the default action, not a handler inherited from the parent, such as
+  a ROS node's shutdown handler that would make them ignore it) and ignore SIGINT (a
+  Ctrl-C on the terminal reaches the whole process group; the parent decides).
+
+:func:`terminate_workers` ends a pool's workers at once (cancellation, Ctrl-C), rather
+than waiting for the tasks they are running.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+import threading
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["terminate_workers", "worker_pool"]
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_WATCHDOG_S = 0.5
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(1)
+        threading.Event().wait(_WATCHDOG_S)
+
+
+def _initialise(parent_pid: int) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def worker_pool(jobs: int) -> ProcessPoolExecutor:
+    """A process pool of ``jobs`` workers bound to this process (see the module docstring).
+
+    Linux's death signal follows the *thread* that started a worker: keep the pool
+    within the thread that created it (as :meth:`ridepsd.online.predictor.Predictor.prepare`
+    does), or a worker is ended when that thread finishes.
+    """
+    return ProcessPoolExecutor(max_workers=jobs, initializer=_initialise, initargs=(os.getpid(),))
+
+
+def terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Send SIGTERM to every worker of ``pool`` now (their running tasks are lost; the
+    pool becomes broken and is then shut down by its owner)."""
+    stop = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if stop is not None:
+        stop()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()

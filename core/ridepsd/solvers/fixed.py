@@ -1,0 +1,196 @@
+"""The fixed-vehicle model (the paper's section 6.2 comparator).
+
+The vehicle stands still relative to the track, wheel 1 above a sleeper and wheels 2-4
+at their true offsets; the irregularity moves backwards at speed v, so wheel i sees
+r(t - t_i) (eqs. 11-13). The model is time invariant and solved per frequency. With the
+pseudo-excitation (eq. 14) of unit amplitude, the contact forces P (positive in
+compression; up on the wheel, down on the rail) satisfy
+
+    (I / k_h + alpha(w) + H_w(w)) P = E(w),   E_i = exp(-i w t_i)      (eq. 30)
+
+where H_w is the wheel receptance of the vehicle (eq. 26) and alpha the rail receptance
+of the Floquet-reduced track between the wheel positions (eqs. 21, 31-32: only wheels
+within ~10 bays of each other interact). All outputs are linear in P. Transfer
+functions are per unit irregularity amplitude (m of input), so a PSD is
+``|H|² S_r`` for any one-sided per-Hz input spectrum S_r.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ridepsd.grids import integrate_psd, spectrum_grid
+from ridepsd.model.channels import CHANNELS
+from ridepsd.model.geometry import wheel_positions
+from ridepsd.model.params import ModelParameters
+from ridepsd.model.spectra import TrackSpectrum
+from ridepsd.model.track import (
+    BALLAST_DOF,
+    PAPER_RING_CELLS,
+    SLEEPER_DOF,
+    floquet_track,
+    hermite_shape_functions,
+)
+from ridepsd.model.vehicle import (
+    BODY_BOUNCE,
+    BODY_PITCH,
+    BOGIE_BOUNCE,
+    WHEEL_DOFS,
+    vehicle_matrices,
+)
+from ridepsd.results import ChannelSpectrum, SpectralResult
+
+__all__ = ["fixed_transfer_functions", "predict_fixed"]
+
+
+def fixed_transfer_functions(
+    params: ModelParameters, speed_mps: float, frequencies_hz: np.ndarray, m: int = PAPER_RING_CELLS
+) -> dict[str, np.ndarray]:
+    """Complex transfer functions of every channel per unit irregularity amplitude.
+
+    Parameters
+    ----------
+    params : ModelParameters
+    speed_mps : float
+        Speed, m/s (> 0); sets the time lags of eq. 13.
+    frequencies_hz : ndarray, (n_freq,)
+        Frequencies, Hz (> 0).
+    m : int
+        Number of propagation constants of the Floquet-reduced track.
+
+    Returns
+    -------
+    dict of str -> ndarray (n_freq,) complex
+        Channel name -> response per metre of irregularity amplitude (m/s² per m,
+        N per m, ...).
+    """
+    if not speed_mps > 0.0:
+        raise ValueError(f"speed_mps = {speed_mps!r}: must be > 0 m/s")
+    f = np.asarray(frequencies_hz, dtype=float)
+    if f.ndim != 1 or np.any(~(f > 0.0)):
+        raise ValueError("frequencies_hz must be a 1-D array of positive frequencies")
+    w = 2.0 * np.pi * f
+    wheels = wheel_positions(params)
+    k_h = params.contact_stiffness_n_per_m
+
+    vehicle = vehicle_matrices(params.vehicle)
+    vehicle_receptance = np.linalg.inv(vehicle.dynamic_stiffness(w))  # (nf, 10, 10)
+    wheel_columns = vehicle_receptance[:, :, list(WHEEL_DOFS)]  # response per wheel force
+    wheel_receptance = wheel_columns[:, list(WHEEL_DOFS), :]  # H_w, (nf, 4, 4)
+
+    track = floquet_track(params.track, m)
+    modal_receptance = track.modal_receptance(w)  # (nf, m, 4, 4)
+    spacing = params.track.sleeper_spacing_m
+
+    def cell_dofs(load_wheel: int, observed_bay: int) -> np.ndarray:
+        """Dofs (nf, 6) of ``observed_bay`` per unit upward rail force of a wheel."""
+        modal = np.einsum(
+            "fjkl,jl->fjk", modal_receptance, track.load_vector(wheels.zeta[load_wheel])
+        )
+        offset = int(observed_bay - wheels.bay[load_wheel])
+        return np.einsum("jdk,fjk->fd", track.cell_operator(offset), modal)
+
+    n_freq = f.size
+    rail_receptance = np.zeros((n_freq, 4, 4), dtype=complex)  # alpha of eq. 30
+    for i in range(4):
+        shape_i = hermite_shape_functions(wheels.zeta[i], spacing)
+        for k in range(4):
+            if wheels.coupled[i, k]:
+                rail_receptance[:, i, k] = cell_dofs(k, wheels.bay[i])[:, :4] @ shape_i
+
+    system = np.eye(4) / k_h + rail_receptance + wheel_receptance
+    lags = wheels.time_lags_s(speed_mps)
+    excitation = np.exp(-1j * w[:, None] * lags[None, :])  # E of eq. 34, unit sqrt(S)
+    force = np.linalg.solve(system, excitation[:, :, None])[:, :, 0]  # (nf, 4)
+
+    vehicle_displacement = np.einsum("fdk,fk->fd", wheel_columns, force)
+    vehicle_acc = -(w**2)[:, None] * vehicle_displacement
+
+    # Track under wheel 1: the rail force on the track is -P (downwards).
+    track_displacement = np.zeros((n_freq, 6), dtype=complex)
+    for k in range(4):
+        if wheels.coupled[0, k]:
+            track_displacement -= cell_dofs(k, wheels.bay[0]) * force[:, k : k + 1]
+    rail1 = track_displacement[:, :4] @ hermite_shape_functions(wheels.zeta[0], spacing)
+    acc = -(w**2)
+    out = {
+        "body_acc": vehicle_acc[:, BODY_BOUNCE],
+        "body_pitch_acc": vehicle_acc[:, BODY_PITCH],
+        "bogie1_acc": vehicle_acc[:, BOGIE_BOUNCE[0]],
+        "bogie2_acc": vehicle_acc[:, BOGIE_BOUNCE[1]],
+        "wheel1_acc": vehicle_acc[:, WHEEL_DOFS[0]],
+        "rail1_acc": acc * rail1,
+        "sleeper1_acc": acc * track_displacement[:, SLEEPER_DOF],
+        "ballast1_acc": acc * track_displacement[:, BALLAST_DOF],
+    }
+    for k in range(4):
+        out[f"wheel{k + 1}_force"] = force[:, k]
+    return {name: out[name] for name in CHANNELS}
+
+
+def predict_fixed(
+    params: ModelParameters,
+    speed_mps: float,
+    spectrum: TrackSpectrum,
+    frequencies_hz: np.ndarray | None = None,
+    m: int = PAPER_RING_CELLS,
+    channels: list[str] | None = None,
+) -> SpectralResult:
+    """PSDs and standard deviations of the fixed-vehicle model (the paper's
+    section 6.2 comparator: the vehicle stands, the irregularity moves under it).
+
+    Parameters
+    ----------
+    params : ModelParameters
+    speed_mps : float
+        Speed of the irregularity under the vehicle, m/s.
+    spectrum : TrackSpectrum
+    frequencies_hz : ndarray, optional
+        Frequency grid, Hz; default :func:`ridepsd.grids.frequency_grid` over
+        0.5-2000 Hz with the spectrum's switch frequency. The stds integrate over it.
+    m : int
+        Propagation constants of the Floquet track (the paper's 20).
+    channels : list of str, optional
+        Default: every channel.
+
+    Returns
+    -------
+    SpectralResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ridepsd import default_parameters, predict_fixed, spectrum_by_name
+    >>> result = predict_fixed(default_parameters(), 100 / 3.6, spectrum_by_name("fra6"),
+    ...                        np.geomspace(0.5, 20.0, 60))
+    >>> f"{result.std('body_acc'):.3f} {result.channels['body_acc'].unit}"
+    '0.112 m/s^2'
+    """
+    if frequencies_hz is None:
+        frequencies_hz = spectrum_grid(speed_mps, params.track.sleeper_spacing_m, spectrum)
+    frequencies_hz = np.asarray(frequencies_hz, dtype=float)
+    transfer = fixed_transfer_functions(params, speed_mps, frequencies_hz, m=m)
+    names = channels if channels is not None else list(CHANNELS)
+    input_psd = spectrum.temporal_psd_per_hz(frequencies_hz, speed_mps)
+    spectra = {}
+    for name in names:
+        psd = np.abs(transfer[name]) ** 2 * input_psd
+        spectra[name] = ChannelSpectrum(
+            name=name,
+            unit=CHANNELS[name].unit,
+            psd_per_hz=psd,
+            std=float(np.sqrt(integrate_psd(psd, frequencies_hz))),
+        )
+    return SpectralResult(
+        model="fixed",
+        speed_mps=float(speed_mps),
+        spectrum=spectrum.name,
+        frequencies_hz=frequencies_hz,
+        input_psd_per_hz=input_psd,
+        channels=spectra,
+        settings={
+            "m": m,
+            "band_hz": [float(frequencies_hz[0]), float(frequencies_hz[-1])],
+            "n_freq": int(frequencies_hz.size),
+        },
+    )

@@ -1,0 +1,310 @@
+"""Monte-Carlo reference in the time domain (the paper's section 6.1).
+
+Built to share none of the moving-vehicle solver's shortcuts: no Floquet basis, no ring,
+no periodic state transition. The vehicle (10 dofs) rolls along a **long physical FE
+track** (an open chain of Hermite rail cells with their sleepers and ballast blocks, in
+physical coordinates) whose two end zones carry a graded extra rail damping that absorbs
+outgoing waves. The four contact springs sit at the moving wheel positions with the rail
+shape functions of the cell under each wheel (symmetric: one track carries all wheels).
+
+Integration: Newmark's average-acceleration rule with the acceleration carried as state,
+time step dt = T / s (T = l / v) so that wheel 1 stands above a sleeper every s steps.
+The effective matrix ``A0 + k_h sum_i a_i(t) a_i(t)^T`` is a rank-4 change of the
+constant sparse ``A0 = K + a0 M + a1 C``: one sparse LU of A0, its inverse applied to the
+contact vectors from precomputed columns, and a 4x4 Woodbury solve per step. The cost
+per step is linear in the track length. Because the system is linear and the same for
+every sample, all samples of a run are integrated together as columns.
+
+Per sample: the irregularity is a :mod:`ridepsd.model.profiles` sample, ramped in over the
+first metres; after a warm-up the window covers wheel 1 passing ``window_periods``
+sleepers. Returned per channel and sample: the window mean square, and the mean square
+at each of the s phases of the sleeper period (phase 0 = wheel 1 above a sleeper).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
+
+from ridepsd.model.channels import CHANNELS, channel
+from ridepsd.model.params import ModelParameters
+from ridepsd.model.profiles import profile_sample
+from ridepsd.model.spectra import TrackSpectrum
+from ridepsd.model.track import cell_matrices, hermite_shape_functions
+from ridepsd.model.vehicle import (
+    ACCELERATION_CHANNEL_DOFS,
+    N_VEHICLE_DOF,
+    WHEEL_DOFS,
+    vehicle_matrices,
+)
+
+__all__ = ["MonteCarloRun", "TrackRun", "monte_carlo_samples", "track_run"]
+
+
+@dataclass(frozen=True)
+class TrackRun:
+    """Geometry and timing of one Monte-Carlo run (shared by all its samples).
+
+    Attributes
+    ----------
+    speed_mps : float
+    steps_per_period : int
+        s: time steps per sleeper period; dt = l / (v s).
+    warmup_periods, window_periods : int
+        Sleeper periods before and inside the measurement window.
+    n_cells : int
+        Cells of the finite track.
+    wheel1_start_cell : int
+        Node under wheel 1 at t = 0.
+    absorber_cells : int
+        Cells of each damped end zone.
+    ramp_m : float
+        Length over which the irregularity is ramped in, m.
+    """
+
+    speed_mps: float
+    steps_per_period: int
+    warmup_periods: int
+    window_periods: int
+    n_cells: int
+    wheel1_start_cell: int
+    absorber_cells: int
+    ramp_m: float
+
+    @property
+    def n_steps(self) -> int:
+        """Total time steps."""
+        return (self.warmup_periods + self.window_periods) * self.steps_per_period
+
+
+def track_run(
+    params: ModelParameters,
+    speed_mps: float,
+    steps_per_period: int,
+    warmup_periods: int = 60,
+    window_periods: int = 50,
+    clearance_m: float = 12.0,
+    absorber_m: float = 15.0,
+    ramp_m: float = 5.0,
+) -> TrackRun:
+    """Lay out a run: the track holds the vehicle over its whole path plus clearances.
+
+    The last wheel starts ``clearance_m`` after the left absorber; wheel 1 ends
+    ``clearance_m`` before the right absorber.
+    """
+    spacing = params.track.sleeper_spacing_m
+    absorber = int(np.ceil(absorber_m / spacing))
+    clearance = int(np.ceil(clearance_m / spacing))
+    vehicle_cells = int(np.ceil(max(params.vehicle.wheel_offsets_m) / spacing))
+    travel = warmup_periods + window_periods
+    start = absorber + clearance + vehicle_cells
+    n_cells = start + travel + clearance + absorber + 1
+    return TrackRun(
+        speed_mps=float(speed_mps),
+        steps_per_period=int(steps_per_period),
+        warmup_periods=int(warmup_periods),
+        window_periods=int(window_periods),
+        n_cells=int(n_cells),
+        wheel1_start_cell=int(start),
+        absorber_cells=absorber,
+        ramp_m=float(ramp_m),
+    )
+
+
+def _track_matrices(params: ModelParameters, run: TrackRun):
+    """Sparse M, C, K of the open chain (node k: w, theta, sleeper, ballast at 4k..4k+3).
+
+    The end zones get an extra rail damping growing quadratically to 20x the critical
+    scale rho*A*omega at 100 Hz, which absorbs waves within a few metres.
+    """
+    cell = cell_matrices(params.track)
+    n_nodes = run.n_cells + 1
+    rows, cols, m_vals, c_vals, k_vals = [], [], [], [], []
+    rho_a = params.track.rail_mass_per_length_kg_per_m
+    c_max = 20.0 * rho_a * 2.0 * np.pi * 100.0
+    for k in range(run.n_cells):
+        dofs = np.array([4 * k, 4 * k + 1, 4 * k + 4, 4 * k + 5, 4 * k + 2, 4 * k + 3])
+        r, c = np.meshgrid(dofs, dofs, indexing="ij")
+        depth = max(run.absorber_cells - k, k - (run.n_cells - 1 - run.absorber_cells), 0)
+        extra = c_max * (depth / run.absorber_cells) ** 2
+        damping = cell.damping.copy()
+        damping[:4, :4] += extra / rho_a * cell.mass[:4, :4]
+        rows.append(r.ravel())
+        cols.append(c.ravel())
+        m_vals.append(cell.mass.ravel())
+        c_vals.append(damping.ravel())
+        k_vals.append(cell.stiffness.ravel())
+    size = 4 * n_nodes
+    # the last node has no sleeper: drop its sleeper and ballast dofs
+    keep = np.arange(size - 2)
+    shape = (size, size)
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    return tuple(
+        scipy.sparse.coo_matrix((np.concatenate(v), (rows, cols)), shape=shape).tocsr()[keep][
+            :, keep
+        ]
+        for v in (m_vals, c_vals, k_vals)
+    )
+
+
+@dataclass(frozen=True)
+class MonteCarloRun:
+    """Results of a batch of samples.
+
+    Attributes
+    ----------
+    channels : tuple of str
+    window_mean_square : ndarray, (n_channels, n_samples)
+        Mean square over the window (the processes have zero mean), unit².
+    phase_mean_square : ndarray, (n_channels, n_samples, s)
+        Mean square at each phase of the sleeper period over the window's periods.
+    seconds : float
+        Wall-clock time of the batch.
+    """
+
+    channels: tuple[str, ...]
+    window_mean_square: np.ndarray
+    phase_mean_square: np.ndarray
+    seconds: float
+
+
+def monte_carlo_samples(
+    params: ModelParameters,
+    spectrum: TrackSpectrum,
+    run: TrackRun,
+    band_hz: tuple[float, float],
+    seed: int,
+    sample_indices: list[int],
+    channels: tuple[str, ...] = tuple(CHANNELS),
+    progress=None,
+) -> MonteCarloRun:
+    """Integrate the samples ``sample_indices`` of the seed's sequence together.
+
+    Sample n uses ``numpy.random.default_rng([seed, n])``, so a sample does not depend on
+    how samples are batched. ``progress(fraction)`` is called now and then if given.
+    """
+    import time
+
+    start_time = time.perf_counter()
+    v = run.speed_mps
+    spacing = params.track.sleeper_spacing_m
+    dt = spacing / (v * run.steps_per_period)
+    k_h = params.contact_stiffness_n_per_m
+    n_samples = len(sample_indices)
+
+    mass_t, damping_t, stiffness_t = _track_matrices(params, run)
+    vehicle = vehicle_matrices(params.vehicle)
+    n_t = mass_t.shape[0]
+    n = n_t + N_VEHICLE_DOF
+    mass = scipy.sparse.block_diag([mass_t, vehicle.mass], format="csr")
+    damping = scipy.sparse.block_diag([damping_t, vehicle.damping], format="csr")
+    stiffness = scipy.sparse.block_diag([stiffness_t, vehicle.stiffness], format="csr")
+    a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
+    lu = scipy.sparse.linalg.splu((stiffness + a0 * mass + a1 * damping).tocsc())
+    # A0^-1 columns of every rail (w, theta) dof and of the wheel dofs
+    rail_dofs = np.concatenate([[4 * k, 4 * k + 1] for k in range(run.n_cells + 1)])
+    wheel_dofs = n_t + np.array(WHEEL_DOFS)
+    contact_dofs = np.concatenate([rail_dofs, wheel_dofs])
+    unit = np.zeros((n, contact_dofs.size))
+    unit[contact_dofs, np.arange(contact_dofs.size)] = 1.0
+    inverse_columns = lu.solve(unit)
+    column_of = {int(d): i for i, d in enumerate(contact_dofs)}
+
+    # Irregularity under each wheel at every step: exact samples at x = x_i(0) + n v dt
+    offsets = -np.asarray(params.vehicle.wheel_offsets_m)
+    n_profile = 1 << int(np.ceil(np.log2(run.n_steps + 2)))
+    dx = v * dt
+    band = (2 * np.pi * band_hz[0] / v, 2 * np.pi * band_hz[1] / v)
+    n_points = max(n_profile, 1 << int(np.ceil(np.log2(8.0 * 2 * np.pi / band[0] / dx))))
+    irregularity = np.empty((run.n_steps + 1, 4, n_samples))
+    travel = dx * np.arange(run.n_steps + 1)
+    for column, index in enumerate(sample_indices):
+        sample = profile_sample(spectrum, dx, n_points, band, np.random.default_rng([seed, index]))
+        for i in range(4):
+            irregularity[:, i, column] = sample.evaluate(offsets[i])[: run.n_steps + 1]
+    # switched on smoothly while the vehicle travels the first ramp_m metres
+    ramp = np.sin(0.5 * np.pi * np.clip(travel / run.ramp_m, 0.0, 1.0)) ** 2
+    irregularity *= ramp[:, None, None]
+
+    def contact(step: int):
+        """Contact vectors a_i (rows: dof indices, weights) of the 4 wheels at a step."""
+        vectors = []
+        for i in range(4):
+            x_cells = run.wheel1_start_cell + (offsets[i] + travel[step]) / spacing
+            cell = int(np.floor(x_cells + 1e-9))
+            zeta = min(max(x_cells - cell, 0.0), 1.0)
+            dofs = [4 * cell, 4 * cell + 1, 4 * cell + 4, 4 * cell + 5]
+            weights = hermite_shape_functions(zeta, spacing)
+            vectors.append((dofs, weights, cell, zeta))
+        return vectors
+
+    def dense_contact(vectors):
+        """(n, 4) contact matrix W (rail part N(zeta), wheel part -1) and A0^-1 W."""
+        w = np.zeros((n, 4))
+        inv = np.zeros((n, 4))
+        for i, (dofs, weights, _, _) in enumerate(vectors):
+            w[dofs, i] = weights
+            w[wheel_dofs[i], i] = -1.0
+            cols = [column_of[d] for d in dofs]
+            inv[:, i] = (
+                inverse_columns[:, cols] @ weights - inverse_columns[:, column_of[wheel_dofs[i]]]
+            )
+        return w, inv
+
+    u = np.zeros((n, n_samples))
+    velocity = np.zeros_like(u)
+    acceleration = np.zeros_like(u)
+    window_start = run.warmup_periods * run.steps_per_period
+    s = run.steps_per_period
+    window_ms = np.zeros((len(channels), n_samples))
+    phase_ms = np.zeros((len(channels), n_samples, s))
+    for step in range(1, run.n_steps + 1):
+        vectors = contact(step)
+        w, w_inv = dense_contact(vectors)
+        r = irregularity[step]
+        # energy k_h/2 (a.u + r)^2: stiffness k_h a a^T, load -k_h a r
+        load = -k_h * (w @ r)
+        rhs = load + mass @ (a0 * u + a2 * velocity + acceleration) + damping @ (a1 * u + velocity)
+        x = lu.solve(rhs)
+        small = np.eye(4) / k_h + w.T @ w_inv
+        u_next = x - w_inv @ np.linalg.solve(small, w.T @ x)
+        acc_next = a0 * (u_next - u) - a2 * velocity - acceleration
+        velocity = velocity + 0.5 * dt * (acceleration + acc_next)
+        u, acceleration = u_next, acc_next
+        if step >= window_start and step < run.n_steps:
+            forces = k_h * (w.T @ u + r)
+            values = _channel_values(channels, acceleration, forces, vectors, n_t)
+            phase = (step - window_start) % s
+            window_ms += values**2
+            phase_ms[:, :, phase] += values**2
+        if progress is not None and step % 2000 == 0:
+            progress(step / run.n_steps)
+    n_window = run.n_steps - window_start
+    return MonteCarloRun(
+        channels=tuple(channels),
+        window_mean_square=window_ms / n_window,
+        phase_mean_square=phase_ms / (n_window / s),
+        seconds=time.perf_counter() - start_time,
+    )
+
+
+def _channel_values(channels, acceleration, forces, vectors, n_t) -> np.ndarray:
+    """Channel values (n_channels, n_samples) at one step."""
+    dofs1, weights1, cell1, _ = vectors[0]
+    out = np.empty((len(channels), acceleration.shape[1]))
+    for row, name in enumerate(channels):
+        spec = channel(name)
+        if spec.kind == "vehicle":
+            out[row] = acceleration[n_t + ACCELERATION_CHANNEL_DOFS[name]]
+        elif spec.kind == "contact_force":
+            out[row] = forces[spec.wheel]
+        elif spec.kind == "rail":
+            out[row] = weights1 @ acceleration[dofs1]
+        elif spec.kind == "sleeper":
+            out[row] = acceleration[4 * cell1 + 2]
+        else:  # ballast
+            out[row] = acceleration[4 * cell1 + 3]
+    return out
