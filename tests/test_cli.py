@@ -1,10 +1,13 @@
 """The ridepsd command line."""
 
 import json
+from pathlib import Path
 
 import pytest
 
 from ridepsd.app.cli import main
+
+DATA = Path(__file__).resolve().parent / "data"
 
 
 def test_predict_fixed_writes_json_and_plot(tmp_path, capsys):
@@ -185,3 +188,14 @@ def test_help_lists_the_bag_command_of_the_ros_package(capsys):
         main(["--help"])
     assert stop.value.code == 0
     assert "bag" in capsys.readouterr().out.split("positional arguments:")[1]
+
+
+def test_json_written_before_the_layered_package_reads_the_same_today(tmp_path):
+    # tests/data/predict_moving_0.1.0.json was written by the flat-package code (same
+    # command); files written then must read the same way now: same keys, same numbers
+    old = json.loads((DATA / "predict_moving_0.1.0.json").read_text())
+    path = tmp_path / "now.json"
+    args = "predict --model moving --solver harmonic --speed-kmh 100 --n-freq 40 --f-max 20"
+    assert main([*args.split(), "--json", str(path)]) == 0
+    now = json.loads(path.read_text())
+    assert now == old  # bit-identical, key for key
