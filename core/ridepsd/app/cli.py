@@ -333,11 +333,11 @@ def _validate_montecarlo(args, params) -> int:
         params,
         args.speed_kmh / 3.6,
         spectrum_by_name("fra6"),
-        (0.5, args.f_max),
-        args.samples,
-        args.seed,
-        args.jobs,
-        args.out_dir,
+        band_hz=(0.5, args.f_max),
+        n_samples=args.samples,
+        seed=args.seed,
+        jobs=args.jobs,
+        out_dir=args.out_dir,
     )
     print((Path(args.out_dir) / "table4.md").read_text())
     print(f"wrote {args.out_dir}/table4.md and table4.json")

@@ -133,6 +133,7 @@ def predict_fixed(
     speed_mps: float,
     spectrum: TrackSpectrum,
     frequencies_hz: np.ndarray | None = None,
+    *,
     m: int = PAPER_RING_CELLS,
     channels: list[str] | None = None,
 ) -> SpectralResult:

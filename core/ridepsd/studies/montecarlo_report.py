@@ -147,6 +147,7 @@ def table_4(
     params: ModelParameters,
     speed_mps: float,
     spectrum: TrackSpectrum,
+    *,
     band_hz: tuple[float, float],
     n_samples: int,
     seed: int,
