@@ -143,3 +143,30 @@ def test_a_saturated_cpu_and_an_impossible_rate_change_nothing(
     # 10^6 x real time cannot be served: the replay must slow down, not drop or merge
     live = assert_live_equals_offline(BUNDLED / which, wide_predictor, tmp_path, 1e6)
     assert live.replay["rate_effective"] < 1e6
+
+
+def test_from_an_empty_cache_the_main_job_waits_for_speeds_not_for_the_grid(params, tmp_path):
+    # the node computes the grid in the background, the speeds each input needs first;
+    # the replay waits for those, so the output is offline analysis's, message for message
+    config = PredictorConfig(
+        speeds_kmh=(100.0, 105.0, 110.0, 115.0, 120.0), solver="harmonic", n_log=120, f_max_hz=200.0
+    )
+    bag = _synthetic_bag(tmp_path / "drive")
+    cold = Predictor(params, config, cache_dir=tmp_path / "cold")
+    live = run(bag, tmp_path / "live", cold, rate=100.0, stream=io.StringIO())
+    assert live.counts.get("not_ready", 0) == 0 and live.replay["first_update_s"] is not None
+    from ridepsd_ros.bags import analyze_bag
+    from ridepsd_ros.topics import output_topics
+
+    warm = Predictor(params, config, cache_dir=tmp_path / "warm").prepare(jobs=2)
+    offline = analyze_bag(bag, tmp_path / "offline", warm)
+    assert live.counts == offline.counts
+    topics = [t for t in output_topics(config.channels) if "frequencies" not in t]
+    a = _decoded(tmp_path / "live" / "outputs", topics)
+    b = _decoded(tmp_path / "offline", topics)
+    assert len(a) == len(b) > 10
+    for (topic_a, stamp_a, x), (topic_b, stamp_b, y) in zip(
+        sorted(a, key=lambda m: (m[1], m[0])), sorted(b, key=lambda m: (m[1], m[0])), strict=True
+    ):
+        assert (topic_a, stamp_a) == (topic_b, stamp_b)
+        np.testing.assert_array_equal(x, y)

@@ -309,3 +309,40 @@ def test_a_node_on_an_unwritable_cache_says_so_and_still_answers(params, tmp_pat
         assert "cannot be written" in values["cache"]
     finally:
         harness.close()
+
+
+def test_the_node_answers_before_the_whole_grid_is_computed(params, tmp_path):
+    # 21 grid speeds; the four that 172 km/h needs are cached, the node's background
+    # precompute has 17 left (seconds of work) when the answer arrives (milliseconds)
+    speeds = tuple(float(v) for v in range(100, 201, 5))
+    config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": speeds})
+
+    def stop_after_four(done, total):
+        if done == 4:
+            raise KeyboardInterrupt
+
+    first = Predictor(params, config, cache_dir=tmp_path)
+    first.focus(172 / 3.6)
+    with pytest.raises(KeyboardInterrupt):
+        first.prepare(jobs=1, progress=stop_after_four)
+    predictor = Predictor(params, config, cache_dir=tmp_path)
+    harness = Harness(predictor)  # starts the precompute of the other 17
+    try:
+        ready_at_answer = []
+        harness.helper.create_subscription(
+            Float64MultiArray,
+            "/ride_monitor/std",
+            lambda message: ready_at_answer.append(predictor.ready),
+            10,
+        )
+        harness.send_class(6)
+
+        def answered():  # a speed stream: the same speed again until an answer comes
+            harness.send_speed(172 / 3.6)
+            harness.settle()
+            return bool(ready_at_answer)
+
+        assert harness.spin_until(answered)
+        assert ready_at_answer[0] is False
+    finally:
+        harness.close()

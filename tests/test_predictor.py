@@ -259,3 +259,36 @@ def test_an_unwritable_cache_is_reported_and_results_are_kept_in_memory(
 def test_an_unwritable_cache_is_found_before_any_work(params, unwritable_cache):
     predictor = Predictor(params, SMALL, cache_dir=unwritable_cache)
     assert "cannot be written" in predictor.check_cache()
+
+
+def test_the_speeds_the_focus_needs_are_computed_first(params, tmp_path):
+    # a 10-speed grid; the focus at 172 km/h needs 160, 170, 180, 190 (cubic weights)
+    speeds = tuple(float(v) for v in range(100, 200, 10))
+    config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": speeds})
+    predictor = Predictor(params, config, cache_dir=tmp_path)
+    predictor.focus(172 / 3.6)
+    order = []
+
+    def stop_after_four(done, total):
+        order.append(sorted(set(config.speeds_kmh) - set(predictor.missing_speeds_kmh())))
+        if done == 4:
+            raise KeyboardInterrupt  # the user stops it: only four speeds computed
+
+    with pytest.raises(KeyboardInterrupt):
+        predictor.prepare(jobs=1, progress=stop_after_four)
+    assert order[-1] == [160.0, 170.0, 180.0, 190.0]
+    assert predictor.ready_for(172 / 3.6) and not predictor.ready
+    assert predictor.query(172 / 3.6, 6).std("body_acc") > 0  # answered before the grid
+
+
+def test_without_a_focus_speeds_are_computed_in_grid_order(params, tmp_path):
+    config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": (100.0, 110.0, 120.0, 130.0)})
+    predictor = Predictor(params, config, cache_dir=tmp_path)
+    order = []
+    predictor.prepare(
+        jobs=1,
+        progress=lambda done, total: order.append(
+            sorted(set(config.speeds_kmh) - set(predictor.missing_speeds_kmh()))
+        ),
+    )
+    assert order == [[100.0], [100.0, 110.0], [100.0, 110.0, 120.0], list(config.speeds_kmh)]

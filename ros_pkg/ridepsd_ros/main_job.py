@@ -12,6 +12,7 @@ output bag is closed and a plot of the stds over time with speed and class is wr
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -27,12 +28,11 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ridepsd.errors import route_warnings
 from ridepsd.model.params import monitor_parameters
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
-from ridepsd.progress import ProgressBar
 
-from .bags import Analysis, BagError, plot_analysis, read_inputs
+from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
-from .topics import output_topics
+from .topics import FLOAT64, output_topics
 
 __all__ = ["main", "run"]
 
@@ -50,6 +50,11 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     cannot keep up with ``rate`` the replay slows down and says so. Every printed and
     recorded row carries the bag time of the input that caused it.
 
+    The predictor's missing grid speeds are computed in the background by the node,
+    those the next speed message needs first: before each speed message the replay waits
+    until they are ready, so the first update comes after a few speeds rather than after
+    the whole grid, and nothing is published differently from offline analysis.
+
     Writes ``out_dir/outputs`` (MCAP bag of the node's topics) and ``out_dir/std.png``.
     """
     stream = stream or sys.stdout
@@ -58,11 +63,13 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     context = rclpy.Context()
     rclpy.init(context=context)
     analysis = Analysis()
-    sim_time = [Parameter("use_sim_time", value=True)]
+    overrides = [
+        Parameter("use_sim_time", value=True),
+        Parameter("precompute_jobs", value=os.cpu_count() or 1),
+    ]
+    started = time.perf_counter()
     try:
-        with ProgressBar(0, "precompute", "speeds") as bar:
-            predictor.prepare(jobs=os.cpu_count() or 1, progress=bar.progress)
-        node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=sim_time)
+        node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=overrides)
         channels = node.channels
         # what offline analysis writes (the latched frequency axis is published before
         # the recorder exists and arrives late), and the diagnostics
@@ -77,6 +84,7 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         )
         listener = rclpy.create_node("main_job_listener", context=context)
         received = {"std": 0, "sperling": [], "unloading": []}
+        first_update_s = []  # wall time from the start to the first printed update
         inputs = ("/speed", "/track_class")
         first_input = None
 
@@ -86,6 +94,8 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
             received["std"] += 1
             stds = dict(zip(channels, message.data, strict=True))
             bag_time = update.time_s - first_input
+            if not first_update_s:
+                first_update_s.append(time.perf_counter() - started)
             analysis.rows.append(
                 {
                     "time_s": bag_time,
@@ -125,7 +135,39 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
                 and len(received["unloading"]) >= sent["/ride_monitor/comfort/unloading_ratio_peak"]
             )
 
-        lock_step = LockStep(executor, clocks=[node.get_clock()], settled=settled)
+        grid = (predictor.speeds_mps[0], predictor.speeds_mps[-1])
+        waiting = {"shown": 0.0}
+
+        def speeds_ready(topic: str, raw: bytes) -> None:
+            """Before a speed message: its grid speeds computed (the precompute runs in
+            the node's background thread, and serves this speed next)."""
+            if topic not in speed_topics:
+                return
+            speed = TYPESTORE.deserialize_cdr(raw, FLOAT64).data
+            if not (math.isfinite(speed) and grid[0] <= speed <= grid[1]):
+                return
+            predictor.focus(speed)
+            if predictor.ready_for(speed):
+                return
+            if time.perf_counter() - waiting["shown"] > 10.0:
+                waiting["shown"] = time.perf_counter()
+                done, total = node.progress
+                stream.write(
+                    f"waiting for the grid speeds near {3.6 * speed:.1f} km/h "
+                    f"(precompute {done}/{total} speeds)\n"
+                )
+            lock_step.wait(
+                lambda: predictor.ready_for(speed) or node.progress[0] < 0,
+                f"the grid speeds near {3.6 * speed:.1f} km/h were not computed",
+                timeout_s=3600.0,
+            )
+            if node.progress[0] < 0:
+                raise RuntimeError("the precompute failed (see the node's log)")
+
+        speed_topics = {"/speed"}
+        lock_step = LockStep(
+            executor, clocks=[node.get_clock()], settled=settled, before=speeds_ready
+        )
         player = BagPlayer(bag, rate=rate, lock_step=lock_step, context=context)
         stamps = [stamp for topic, _, stamp, _ in player.messages if topic in inputs]
         first_input = (stamps[0] if stamps else player.start_stamp) * 1e-9
@@ -149,6 +191,7 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
             row["sperling_wz"], row["unloading_ratio_peak"] = wz, peak
         analysis.counts = dict(sorted(node.monitor.counts.items()))
         analysis.replay = {
+            "first_update_s": first_update_s[0] if first_update_s else None,
             "messages": player.published,
             "wall_s": player.wall_s,
             "rate_asked": rate,
@@ -207,6 +250,8 @@ def main(argv: list[str] | None = None) -> int:
             "merging messages"
         )
     print(f"{len(analysis.rows)} updates; counters {analysis.counts}")
+    if replay["first_update_s"] is not None:
+        print(f"first update {replay['first_update_s']:.1f} s after the start")
     print(
         f"wrote {args.out}/outputs (MCAP bag) and {args.out}/std.png in "
         f"{time.perf_counter() - start:.0f} s"

@@ -309,6 +309,7 @@ class RideMonitorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_speed(self, message: Float64) -> None:
+        self.predictor.focus(message.data)  # a running precompute serves this speed next
         with self._lock:
             now = self._now_s()
             self._act(now, self.monitor.on_speed(now, message.data))

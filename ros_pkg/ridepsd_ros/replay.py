@@ -53,6 +53,9 @@ class LockStep:
     settled : callable() -> bool
         True when everything published so far has been handled (inputs taken, outputs
         received by whoever records them); checked after every message.
+    before : callable(topic, raw) -> None, optional
+        Runs before each message is published (and may wait, through :meth:`wait`, for
+        what the message will need, e.g. the grid speeds of a speed message).
     timeout_s : float
         Deadline of one wait. Passing it raises :class:`ReplayStalled` naming what did
         not happen (a node that died or a topic nobody takes), instead of hanging.
@@ -64,19 +67,23 @@ class LockStep:
         *,
         clocks: Sequence = (),
         settled: Callable[[], bool] = lambda: True,
+        before: Callable[[str, bytes], None] | None = None,
         timeout_s: float = 60.0,
     ):
         self.executor = executor
         self.clocks = tuple(clocks)
         self.settled = settled
+        self.before = before
         self.timeout_s = timeout_s
 
-    def wait(self, condition: Callable[[], bool], what: str) -> None:
-        """Spin until ``condition()`` holds; :class:`ReplayStalled` after the deadline."""
-        end = time.monotonic() + self.timeout_s
+    def wait(self, condition: Callable[[], bool], what: str, timeout_s: float | None = None):
+        """Spin until ``condition()`` holds; :class:`ReplayStalled` after the deadline
+        (``timeout_s``, default the lock-step's)."""
+        timeout_s = self.timeout_s if timeout_s is None else timeout_s
+        end = time.monotonic() + timeout_s
         while not condition():
             if time.monotonic() > end:
-                raise ReplayStalled(f"replay stalled: {what} within {self.timeout_s:g} s")
+                raise ReplayStalled(f"replay stalled: {what} within {timeout_s:g} s")
             self.executor.spin_once(timeout_sec=0.005)
 
     def clock_shown(self, stamp_ns: int) -> None:
@@ -162,6 +169,8 @@ class BagPlayer(Node):
             self.clock.publish(clock)
             if self.lock_step is not None:
                 self.lock_step.clock_shown(stamp)
+                if self.lock_step.before is not None:
+                    self.lock_step.before(topic, raw)
             self.stamp_ns = stamp
             self.publishers_[topic].publish(raw)
             self.sent[topic] += 1

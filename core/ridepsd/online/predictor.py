@@ -29,7 +29,7 @@ import dataclasses
 import threading
 import time
 import warnings
-from concurrent.futures import as_completed
+from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
@@ -308,6 +308,7 @@ class Predictor:
         self.timings_s: dict[str, float] = {}
         self._cancel = threading.Event()
         self._pool = None
+        self._focus_mps: float | None = None
         self.cache_problem: str | None = None  # why results are kept in memory only
 
     @property
@@ -331,38 +332,40 @@ class Predictor:
     def prepare(self, *, jobs: int = 1, progress=None) -> Predictor:
         """Load every cached speed and compute (in ``jobs`` processes) the missing ones.
 
-        Finished speeds are written to the cache one by one, so an interrupted run
-        resumes where it stopped; if the cache cannot be written (read-only, full), the
-        results are kept in memory, :attr:`cache_problem` says why and ``warn`` is told
+        The speeds the current :meth:`focus` needs are computed first, then the others
+        nearest to it (without a focus: in grid order), so a live user gets the first
+        answer after a few speeds rather than after the whole grid. Finished speeds are
+        written to the cache one by one, so an interrupted run resumes where it stopped;
+        if the cache cannot be written (read-only, full), the results are kept in
+        memory, :attr:`cache_problem` says why and a :class:`CacheWarning` is issued
         once. ``progress(done, total)`` is called after each speed. :meth:`cancel` (from
         another thread) ends the workers at once and makes this return early.
         """
+        self._cancel.clear()  # a cancel stops the prepare that runs when it comes
         start = time.perf_counter()
-        missing = self.missing_speeds_kmh()
+        pending = self.missing_speeds_kmh()
         self.timings_s["load_s"] = time.perf_counter() - start
-        total = len(missing)
-        tasks = [(self.params, self.config, kmh, self.cache.directory) for kmh in missing]
-        done = 0
+        total, done = len(pending), 0
         start = time.perf_counter()
-        if jobs <= 1 or total <= 1:
-            results = (_worker(t) for t in tasks)
-            pool = None
-        else:
-            pool = self._pool = worker_pool(jobs)
-            results = (f.result() for f in as_completed([pool.submit(_worker, t) for t in tasks]))
+        pool = self._pool = worker_pool(jobs) if jobs > 1 and total > 1 else None
+        running = {}  # future -> speed (km/h)
         try:
-            for kmh, arrays, problem in results:
-                index = self.config.speeds_kmh.index(kmh)
-                if arrays is not None:
-                    self._keep_in_memory(problem)
-                    accepted = self._accept(index, arrays)
+            while pending or running:
+                if pool is None:
+                    finished = [_worker(self._task(self._next_speed(pending)))]
                 else:
-                    accepted = self._load(index)
-                if not accepted:
-                    raise RuntimeError(f"speed {kmh} km/h: the file just written did not verify")
-                done += 1
-                if progress is not None:
-                    progress(done, total)
+                    while pending and len(running) < jobs:
+                        kmh = self._next_speed(pending)
+                        running[pool.submit(_worker, self._task(kmh))] = kmh
+                    ready, _ = wait(running, return_when=FIRST_COMPLETED)
+                    finished = [future.result() for future in ready]
+                    for future in ready:
+                        del running[future]
+                for kmh, arrays, problem in finished:
+                    self._take(kmh, arrays, problem)
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
                 if self._cancel.is_set():
                     break
         except BrokenProcessPool:
@@ -378,6 +381,42 @@ class Predictor:
                 pool.shutdown(cancel_futures=True)
         self.timings_s["compute_s"] = time.perf_counter() - start
         return self
+
+    def focus(self, speed_mps: float) -> None:
+        """Tell a running (or later) :meth:`prepare` which speed (m/s) is wanted now: the
+        grid speeds a query there needs are computed next. Ignored outside the grid."""
+        speeds = self._speeds_mps
+        if np.isfinite(speed_mps) and speeds[0] <= speed_mps <= speeds[-1]:
+            self._focus_mps = float(speed_mps)
+
+    def ready_for(self, speed_mps: float) -> bool:
+        """True when a query at ``speed_mps`` (m/s, inside the grid) can be answered."""
+        return all(i in self._data for i, _ in _lagrange_weights(self._speeds_mps, speed_mps))
+
+    def _next_speed(self, pending: list[float]) -> float:
+        """Take the next speed (km/h) to compute from ``pending``: those the focus needs,
+        then the nearest to it; in grid order without a focus."""
+        focus = self._focus_mps
+        if focus is None:
+            return pending.pop(0)
+        needed = {self.config.speeds_kmh[i] for i, _ in _lagrange_weights(self._speeds_mps, focus)}
+        best = min(pending, key=lambda kmh: (kmh not in needed, abs(kmh / 3.6 - focus)))
+        pending.remove(best)
+        return best
+
+    def _task(self, speed_kmh: float) -> tuple:
+        return (self.params, self.config, speed_kmh, self.cache.directory)
+
+    def _take(self, speed_kmh: float, arrays, problem) -> None:
+        """Load a speed a worker finished (from its file, or from memory)."""
+        index = self.config.speeds_kmh.index(speed_kmh)
+        if arrays is not None:
+            self._keep_in_memory(problem)
+            accepted = self._accept(index, arrays)
+        else:
+            accepted = self._load(index)
+        if not accepted:
+            raise RuntimeError(f"speed {speed_kmh} km/h: the file just written did not verify")
 
     def cancel(self) -> None:
         """Stop a running :meth:`prepare` (from another thread): its workers are ended now,
