@@ -51,6 +51,8 @@ def test_main_job_replays_through_the_node_and_leaves_bag_and_plot(params, tmp_p
     assert (tmp_path / "out" / "std.png").read_bytes()[:4] == b"\x89PNG"
     printed = [line for line in capsys.readouterr().out.splitlines() if "km/h  class" in line]
     assert len(printed) == len(analysis.rows)
+    # each line ends with the level of its update (class 5-6 at 100-120 km/h: within limits)
+    assert all(line.endswith("diag OK") for line in printed)
     # each row carries the bag time of the input that caused it: from 0, rising
     times = [r["time_s"] for r in analysis.rows]
     assert times[0] == 0.0 and all(b > a for a, b in itertools.pairwise(times))

@@ -456,11 +456,13 @@ def plot_analysis(
     twin.step(t, [r["track_class"] for r in analysis.rows], "r-", where="post", lw=0.8)
     twin.set_ylabel("FRA class", color="r")
     for ax, c in zip(axes[1:], channels, strict=False):
-        ax.plot(t, [r[f"{c}_std_mean"] for r in analysis.rows], ".", ms=2)
+        # a published prediction holds until the next update: steps, dots at the updates
+        ax.plot(t, [r[f"{c}_std_mean"] for r in analysis.rows], ".-", ms=2, lw=0.6, ds="steps-post")
         ax.set_ylabel(f"{c} std")
         ax.grid(True, lw=0.3)
     for ax, (key, label) in zip(axes[1 + len(channels) :], indicators, strict=True):
-        ax.plot(t, [r.get(key) for r in analysis.rows], ".", ms=2, color="C2")
+        values = [r.get(key) for r in analysis.rows]
+        ax.plot(t, values, ".-", ms=2, lw=0.6, ds="steps-post", color="C2")
         ax.set_ylabel(label)
         ax.grid(True, lw=0.3)
     axes[-1].set_xlabel("time (s)")

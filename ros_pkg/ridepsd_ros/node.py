@@ -61,7 +61,8 @@ INPUT_DEPTH = 1000
 @dataclass(frozen=True)
 class Publication:
     """One update the node published: the node-clock time of the input that caused it
-    (s; bag time under simulated time), what it was computed for, and its health level."""
+    (s; bag time under simulated time), what it was computed for, and its health level
+    (the DiagnosticStatus level as a number: 0 OK, 1 WARN, 2 ERROR)."""
 
     time_s: float
     speed_mps: float
@@ -336,7 +337,12 @@ class RideMonitorNode(Node):
             return
         self.last_result = result
         self.publications.append(
-            Publication(now, decision.speed_mps, decision.track_class, self._level(result)[0])
+            Publication(
+                now,
+                decision.speed_mps,
+                decision.track_class,
+                ord(self._level(result)[0]),  # DiagnosticStatus levels are one byte
+            )
         )
         for channel in self.channels:
             self._publish(self.psd_pubs[channel], messages.psd_message(result, channel))
