@@ -193,13 +193,12 @@ def soak_node(args) -> dict:
     ]
     if args.cache_dir:
         command += ["-p", f"cache_dir:={args.cache_dir}"]
-    node = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     rclpy.init()
     driver = rclpy.create_node("soak_driver")
     arrivals, diagnostics = [], []
     driver.create_subscription(
         Float64,
-        f"/ride_monitor/std/{CHANNELS[-1]}",
+        f"/ride_monitor/std/{list(CHANNELS)[-1]}",
         lambda m: arrivals.append(time.perf_counter()),
         1000,
     )
@@ -208,15 +207,13 @@ def soak_node(args) -> dict:
     track = driver.create_publisher(UInt8, "track_class", 10)
     executor = SingleThreadedExecutor()
     executor.add_node(driver)
+    node = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:
 
         def ready():
             values = {kv.key: kv.value for d in diagnostics[-1:] for kv in d.status[0].values}
-            p = values.get("precompute", "")
-            return (
-                speed.get_subscription_count()
-                and p.split()[0].split("/")[0] == p.split()[0].split("/")[-1]
-            )
+            done, _, total = values.get("precompute", "").partition(" ")[0].partition("/")
+            return speed.get_subscription_count() and done and done == total
 
         end = time.monotonic() + 1200
         while time.monotonic() < end and not ready():
