@@ -292,3 +292,17 @@ def test_without_a_focus_speeds_are_computed_in_grid_order(params, tmp_path):
         ),
     )
     assert order == [[100.0], [100.0, 110.0], [100.0, 110.0, 120.0], list(config.speeds_kmh)]
+
+
+def test_memory_stays_bounded_over_many_speeds_and_classes(fresh):
+    # every spectrum at many speeds (14 x 5 pieces): the pieces kept are capped
+    from ridepsd.model.spectra import spectrum_names
+    from ridepsd.online.predictor import SPECTRUM_CACHE_ENTRIES
+
+    reference = fresh.query(101.0 / 3.6, 6)
+    assert len(spectrum_names()) * len(CONFIG.speeds_kmh) > SPECTRUM_CACHE_ENTRIES
+    for name in spectrum_names():
+        for kmh in np.linspace(90.0, 110.0, 21):
+            fresh.query(kmh / 3.6, name)
+    assert len(fresh._spectrum_cache) == SPECTRUM_CACHE_ENTRIES
+    _same(reference, fresh.query(101.0 / 3.6, 6))  # recomputed pieces, the same numbers

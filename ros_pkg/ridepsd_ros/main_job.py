@@ -89,8 +89,9 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         first_input = None
 
         def on_std(message: Float64MultiArray) -> None:
-            # updates arrive in the order the node published them
-            update = node.publications[received["std"]]
+            # lock-step: this std is that of the node's latest update (the next input goes
+            # out only when it has been received)
+            update = node.last_publication
             received["std"] += 1
             stds = dict(zip(channels, message.data, strict=True))
             bag_time = update.time_s - first_input

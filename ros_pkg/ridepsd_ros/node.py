@@ -188,7 +188,7 @@ class RideMonitorNode(Node):
 
         self.last_result = None
         self.last_decision = None
-        self.publications: list[Publication] = []
+        self.last_publication: Publication | None = None  # one, so memory stays flat
         self.progress = (0, 0)
         self._stop = threading.Event()
         self._worker = threading.Thread(
@@ -336,13 +336,11 @@ class RideMonitorNode(Node):
             self.get_logger().info(str(error), throttle_duration_sec=5.0)
             return
         self.last_result = result
-        self.publications.append(
-            Publication(
-                now,
-                decision.speed_mps,
-                decision.track_class,
-                ord(self._level(result)[0]),  # DiagnosticStatus levels are one byte
-            )
+        self.last_publication = Publication(
+            now,
+            decision.speed_mps,
+            decision.track_class,
+            ord(self._level(result)[0]),  # DiagnosticStatus levels are one byte
         )
         for channel in self.channels:
             self._publish(self.psd_pubs[channel], messages.psd_message(result, channel))

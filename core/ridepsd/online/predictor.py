@@ -29,6 +29,7 @@ import dataclasses
 import threading
 import time
 import warnings
+from collections import OrderedDict
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -304,7 +305,9 @@ class Predictor:
         self._indicator_weights = IndicatorWeights(self.frequencies_hz, self.indicator_settings)
         self._speeds_mps = np.asarray(self.config.speeds_kmh) / 3.6
         self._data: dict[int, _SpeedData] = {}
-        self._spectrum_cache: dict = {}
+        # variance pieces per (spectrum, grid speed), the most recently used kept: a
+        # query reuses those of its neighbours; memory stays bounded on a long run
+        self._spectrum_cache = _RecentlyUsed(SPECTRUM_CACHE_ENTRIES)
         self.timings_s: dict[str, float] = {}
         self._cancel = threading.Event()
         self._pool = None
@@ -538,10 +541,10 @@ def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectr
     variance = 0.0
     for data, weight in blend:
         ratio = data.speed_mps / speed_mps
-        key = (track.name, data.speed_mps)
-        if key not in spectrum_cache:
-            spectrum_cache[key] = _SpectrumParts(data, track, config)
-        variance = variance + weight * spectrum_cache[key].variance(ratio)
+        parts = spectrum_cache.get(
+            (track.name, data.speed_mps), lambda d=data: _SpectrumParts(d, track, config)
+        )
+        variance = variance + weight * parts.variance(ratio)
     variance = variance.reshape(config.n_samples + 1, len(config.channels))
     gain_t0 = 0.0
     for data, weight in _bracketing(blend, speed_mps):
@@ -566,6 +569,32 @@ def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectr
             "grid_speeds_kmh": [round(data.speed_mps * 3.6, 9) for data, _ in blend],
         },
     )
+
+
+# 64 entries = 16 (speed neighbourhood, spectrum) pairs of 4 grid speeds; about 0.1-1 MB
+# each on the default grid (the edge strips dominate)
+SPECTRUM_CACHE_ENTRIES = 64
+
+
+class _RecentlyUsed:
+    """At most ``size`` values, the least recently used dropped first."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self._values: OrderedDict = OrderedDict()
+
+    def get(self, key, make):
+        """The value of ``key``, made by ``make()`` when missing."""
+        if key in self._values:
+            self._values.move_to_end(key)
+            return self._values[key]
+        value = self._values[key] = make()
+        if len(self._values) > self.size:
+            self._values.popitem(last=False)
+        return value
+
+    def __len__(self) -> int:
+        return len(self._values)
 
 
 class _SpectrumParts:
@@ -667,7 +696,13 @@ def exact_result(params, config: PredictorConfig, speed_mps: float, spectrum) ->
     data = _SpeedData(speed_mps, frequencies, _unit_gain(params, config, speed_mps, frequencies))
     output = _output_grid(config)
     result = _combine(
-        [(data, 1.0)], speed_mps, _spectrum(spectrum), config, output, np.log(output), {}
+        [(data, 1.0)],
+        speed_mps,
+        _spectrum(spectrum),
+        config,
+        output,
+        np.log(output),
+        _RecentlyUsed(1),
     )
     return dataclasses.replace(
         result, indicators=ride_indicators(result, params.static_wheel_load_n)
