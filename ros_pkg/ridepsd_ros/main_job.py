@@ -1,10 +1,12 @@
 """The main job: the live node fed by a recorded bag, its outputs recorded.
 
 In one process and one executor (no discovery traffic leaves the process): the
-ride-monitor node (predictor prepared first, with progress), a :class:`BagPlayer` of the
-input bag, a :class:`BagRecorder` of the node's outputs, and a listener that prints one
-line per update (bag time, speed, class, key stds, diagnostics level). At the end the
-output bag is closed and a plot of the stds over time with speed and class is written.
+ride-monitor node on the bag's simulated time (its predictor's missing speeds computed
+in the background, those the next speed needs first), a lock-stepped :class:`BagPlayer`
+of the input bag, a :class:`BagRecorder` of the node's outputs, and a listener that
+prints one line per update (bag time of the causing input, speed, class, key stds, the
+update's level). At the end the output bag is closed and a plot of the stds over time
+with speed and class is written.
 
     python -m ridepsd_ros.main_job [--bag bags/run_a] [--out out/main_job] [--rate 10]
 """
