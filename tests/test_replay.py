@@ -1,6 +1,5 @@
 """Live replay and recording of bags through rclpy (in process, no discovery traffic)."""
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 
 from ridepsd_ros.bags import TYPESTORE, BagError  # noqa: E402
-from ridepsd_ros.replay import BagPlayer, BagRecorder  # noqa: E402
+from ridepsd_ros.replay import BagPlayer, BagRecorder, LockStep  # noqa: E402
 
 BAGS = Path(__file__).resolve().parent.parent / "bags"
 
@@ -33,22 +32,20 @@ def test_playing_a_bag_into_a_recorder_keeps_every_message_and_value(tmp_path):
     try:
         topics = {"/speed": "std_msgs/msg/Float64", "/track_class": "std_msgs/msg/UInt8"}
         recorder = BagRecorder(tmp_path / "copy", topics, context=context)
-        player = BagPlayer(BAGS / "awkward_b", rate=20.0, context=context)
         executor = SingleThreadedExecutor(context=context)
+        # lock-step: each message recorded before the next goes out, however busy the
+        # machine (a free-running player can outrun a starved subscriber's queue)
+        lock_step = LockStep(executor, settled=lambda: recorder.count >= player.published)
+        player = BagPlayer(BAGS / "awkward_b", rate=20.0, lock_step=lock_step, context=context)
         executor.add_node(recorder)
         executor.add_node(player)
-        end = time.monotonic() + 10
-        while time.monotonic() < end and not (
-            player.publishers_["/speed"].get_subscription_count()
-            and player.publishers_["/track_class"].get_subscription_count()
-        ):
-            executor.spin_once(timeout_sec=0.02)
-        while not player.done and time.monotonic() < end + 20:
+        lock_step.wait(
+            lambda: all(p.get_subscription_count() for p in player.publishers_.values()),
+            "the recorder did not subscribe",
+        )
+        while not player.done:
             player.step()
             executor.spin_once(timeout_sec=min(0.01, player.wait_s()))
-        settle = time.monotonic() + 1.0
-        while recorder.count < player.published and time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.02)
         recorder.close()
         original = _decoded(BAGS / "awkward_b", topics)
         copy = _decoded(tmp_path / "copy", topics)
