@@ -295,14 +295,15 @@ def test_without_a_focus_speeds_are_computed_in_grid_order(params, tmp_path):
 
 
 def test_memory_stays_bounded_over_many_speeds_and_classes(fresh):
-    # every spectrum at many speeds (14 x 5 pieces): the pieces kept are capped
+    # every spectrum at many speeds (14 x 5 pieces): the pieces kept are capped at 6 x 5
     from ridepsd.model.spectra import spectrum_names
-    from ridepsd.online.predictor import SPECTRUM_CACHE_ENTRIES
+    from ridepsd.online.predictor import SPECTRUM_CACHE_SPECTRA
 
+    cap = SPECTRUM_CACHE_SPECTRA * len(CONFIG.speeds_kmh)
     reference = fresh.query(101.0 / 3.6, 6)
-    assert len(spectrum_names()) * len(CONFIG.speeds_kmh) > SPECTRUM_CACHE_ENTRIES
+    assert len(spectrum_names()) * len(CONFIG.speeds_kmh) > cap
     for name in spectrum_names():
         for kmh in np.linspace(90.0, 110.0, 21):
             fresh.query(kmh / 3.6, name)
-    assert len(fresh._spectrum_cache) == SPECTRUM_CACHE_ENTRIES
+    assert len(fresh._spectrum_cache) == cap
     _same(reference, fresh.query(101.0 / 3.6, 6))  # recomputed pieces, the same numbers

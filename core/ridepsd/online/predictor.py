@@ -307,7 +307,7 @@ class Predictor:
         self._data: dict[int, _SpeedData] = {}
         # variance pieces per (spectrum, grid speed), the most recently used kept: a
         # query reuses those of its neighbours; memory stays bounded on a long run
-        self._spectrum_cache = _RecentlyUsed(SPECTRUM_CACHE_ENTRIES)
+        self._spectrum_cache = _RecentlyUsed(SPECTRUM_CACHE_SPECTRA * self._speeds_mps.size)
         self.timings_s: dict[str, float] = {}
         self._cancel = threading.Event()
         self._pool = None
@@ -571,9 +571,11 @@ def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectr
     )
 
 
-# 64 entries = 16 (speed neighbourhood, spectrum) pairs of 4 grid speeds; about 0.1-1 MB
-# each on the default grid (the edge strips dominate)
-SPECTRUM_CACHE_ENTRIES = 64
+# Variance pieces kept: those of 6 spectra (the FRA classes of a family) at every grid
+# speed, so a node switching classes at any speed never rebuilds them; more spectra (any
+# number of custom ones) evict the least recently used. About 0.1-1 MB each on the
+# default grid (the edge strips dominate).
+SPECTRUM_CACHE_SPECTRA = 6
 
 
 class _RecentlyUsed:
