@@ -116,11 +116,17 @@ class HarmonicModel:
         j(r) = (-r) mod m.
     load : ndarray, (4, 2K+1, n_r, 2) complex
         L_k(n m - r) (zero where |q| > q_max).
-    kernel_maps : ndarray, (2, (2 (2K+1))², 4 n_r) complex
-        Per bogie: A(i n', k n) = kernel_maps @ R, R the rail receptances R_ab(r)
-        flattened over (r, a, b) (frequency independent).
-    rail_maps : ndarray, (2 (2K+1)², 4 n_r) complex
-        The same for the rail under wheel 1 from the wheels of bogie 1.
+    shape : ndarray, (n_q, 2) complex
+        Q(kappa_q) for q = -q_max..q_max.
+    reversed_maps : ndarray, (4 n_q, n_lags (4K+1)) complex
+        The factored kernel (:func:`moving_point_kernel`): V[(q, a, b), (s, d)] =
+        Q(kappa_q)_b W[q, a, s, d], rows in decreasing q (so that r = n m - q increases),
+        W[q, a, s, d] = conj(Q(kappa_{q + d m}))_a exp(i kappa_q lag_s) / m (zero where
+        |q + d m| > q_max).
+    lags : ndarray, (n_lags,)
+        The distinct p_i - p_k (cells) of wheels i, k on one bogie.
+    lag_index : ndarray of int, (4, 4)
+        Index into ``lags`` of p_i - p_k (-1 for wheels of different bogies).
     poles : ndarray, (n_r, 8) complex
         State-space poles of the reduced cell j(r).
     residues : ndarray, (n_r, 8, 4, 2) complex
@@ -128,6 +134,8 @@ class HarmonicModel:
     vehicle : VehicleMatrices
     contact_stiffness_n_per_m : float
     wheel_lags_s : ndarray, (4,)
+    positions : ndarray, (4,)
+        p_i: wheel positions in cells (track-fixed frame, node 0 = wheel 1).
     """
 
     speed_mps: float
@@ -137,8 +145,11 @@ class HarmonicModel:
     r: np.ndarray
     theta_index: np.ndarray
     load: np.ndarray
-    kernel_maps: np.ndarray
-    rail_maps: np.ndarray
+    shape: np.ndarray
+    reversed_maps: np.ndarray
+    lags: np.ndarray
+    lag_index: np.ndarray
+    positions: np.ndarray
     poles: np.ndarray
     residues: np.ndarray
     vehicle: object
@@ -173,16 +184,20 @@ def harmonic_model(
     shape = np.where(inside[..., None], shape, 0.0)
     phase = np.exp(1j * kappa[None] * positions[:, None, None])  # (4, 2K+1, n_r)
     load = shape[None] * np.conj(phase)[..., None]
-    observe = np.conj(shape)[None] * phase[..., None]
 
-    n_h = n_values.size
-    kernel_maps = np.empty((len(_BOGIES), (2 * n_h) ** 2, 4 * r.size), dtype=complex)
-    for index, bogie in enumerate(_BOGIES):
-        b = list(bogie)
-        # G[(i n'), (k n), r, a, b] = O_i(n' m - r)_a L_k(n m - r)_b / m
-        g = np.einsum("iNra,knrb->iNknrab", observe[b], load[b]) / m
-        kernel_maps[index] = g.reshape((2 * n_h) ** 2, 4 * r.size)
-    rail = np.einsum("Nra,knrb->Nknrab", observe[0], load[list(_BOGIES[0])]) / m
+    lags, lag_index = _bogie_lags(positions)
+    q_all = np.arange(-q_max, q_max + 1)
+    kappa_q = 2.0 * np.pi * q_all / m
+    shape_q = shape_transform(kappa_q, spacing)  # (n_q, 2)
+    # W[q, a, s, d]: Q(kappa_{q + d m}) is Q(kappa_q + 2 pi d); zero outside |q + d m| <= q_max
+    d_values = np.arange(-2 * harmonics, 2 * harmonics + 1)
+    q_shift = q_all[:, None] + d_values[None, :] * m  # (n_q, n_d)
+    shifted = shape_transform(2.0 * np.pi * q_shift.ravel() / m, spacing).reshape(*q_shift.shape, 2)
+    shifted = np.where((np.abs(q_shift) <= q_max)[..., None], shifted, 0.0)
+    lag_phase = np.exp(1j * kappa_q[:, None] * lags[None, :])  # (n_q, n_lags)
+    observe = np.conj(shifted).transpose(0, 2, 1)[:, :, None, :] * lag_phase[:, None, :, None] / m
+    maps = shape_q[:, None, :, None, None] * observe[:, :, None]  # (n_q, a, b, s, d)
+    reversed_maps = np.ascontiguousarray(maps[::-1].reshape(4 * q_all.size, -1))
     poles, residues = _cell_poles(params, m)
     vehicle = vehicle_matrices(params.vehicle)
     j = np.mod(-r, m)
@@ -194,8 +209,11 @@ def harmonic_model(
         r=r,
         theta_index=j,
         load=load,
-        kernel_maps=kernel_maps,
-        rail_maps=rail.reshape(2 * n_h * n_h, 4 * r.size),
+        shape=shape_q,
+        reversed_maps=reversed_maps,
+        lags=lags,
+        lag_index=lag_index,
+        positions=positions,
         poles=poles[j],
         residues=residues[j],
         vehicle=vehicle,
@@ -301,21 +319,74 @@ def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarra
     wheel k at harmonic n (m/N), for each frequency: (nf, 4, 2K+1, 4, 2K+1).
 
     Wheels of different bogies do not interact (eqs. 31-32: separate rings).
+
+    Computed in factored form. With q = n m - r the load wavenumber, the observation
+    wavenumber is q + d m (d = n' - n), kappa_{q + d m} = kappa_q + 2 pi d, and so
+
+        A_ik(n', n) = exp(i 2 pi d p_i) sum_{q, a} W[q, a, s_ik, d] Y_n(q)_a,
+        Y_n(q) = R_{j(r)}(w_r) Q(kappa_q),   s_ik = p_i - p_k,
+
+    with W frequency independent (:attr:`HarmonicModel.reversed_maps`, R and Q folded
+    into one product). Per frequency and harmonic n, the run r = n m - q is contiguous,
+    so the whole kernel is 2K+1 products of (nf, 4 n_q) by (4 n_q, n_lags (4K+1)): the
+    wheels enter only through the lag s between them (3 lags for the 4 wheel pairs of a
+    bogie, the same on both bogies), about half the arithmetic of contracting every
+    (wheel, harmonic) pair of each bogie over all 4 n_r receptance entries.
     """
     w = np.asarray(angular_frequency_rad_s, dtype=float)
     _, w_shifted = _shifted_frequencies(model, w)
     rail = _cell_receptance(model, w_shifted)[:, :, :2, :]
-    return _kernel(model, rail)
+    return _kernel(model, rail, w_shifted)[0]
 
 
-def _kernel(model: HarmonicModel, rail: np.ndarray) -> np.ndarray:
-    nf, n_h = rail.shape[0], 2 * model.harmonics + 1
-    rail_flat = rail.reshape(nf, -1).T  # (4 n_r, nf): R_ab(r) per frequency
+def _bogie_lags(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct lags p_i - p_k (cells) between wheels of one bogie and their index (4, 4)
+    (-1 for wheels of different bogies)."""
+    lags: list[float] = []
+    index = np.full((4, 4), -1)
+    for bogie in _BOGIES:
+        for i in bogie:
+            for k in bogie:
+                lag = positions[i] - positions[k]
+                same = [s for s, known in enumerate(lags) if abs(known - lag) <= 1e-9]
+                if not same:
+                    lags.append(lag)
+                index[i, k] = same[0] if same else len(lags) - 1
+    return np.array(lags), index
+
+
+def _kernel(model: HarmonicModel, rail: np.ndarray, w_shifted: np.ndarray):
+    """The kernel A (nf, 4, 2K+1, 4, 2K+1) and the rail-acceleration kernel of wheel 1
+    (nf, 2K+1, 4, 2K+1) (R replaced by -w_r² R) from the rail receptances
+    ``rail`` (nf, n_r, 2, 2) at the Doppler-shifted frequencies ``w_shifted`` (nf, n_r)."""
+    nf, big_k, m = rail.shape[0], model.harmonics, model.m
+    n_h, n_q = 2 * big_k + 1, model.shape.shape[0]
+    q_max = (n_q - 1) // 2
+    # the receptances and their -w_r² multiples: rows (kernel, acceleration) x frequency
+    both = np.concatenate([rail, rail * (-(w_shifted**2))[:, :, None, None]]).reshape(
+        2 * nf, model.r.size, 4
+    )
+    g = np.empty((2 * nf, n_h, model.reversed_maps.shape[1]), dtype=complex)
+    for h, n in enumerate(range(-big_k, big_k + 1)):
+        # r = n m - q for q = q_max..-q_max: a contiguous run of r (a view, no copy)
+        first = n * m - q_max - model.r[0]
+        g[:, h] = both[:, first : first + n_q].reshape(2 * nf, 4 * n_q) @ model.reversed_maps
+    g = g.reshape(2, nf, n_h, model.lags.size, 4 * big_k + 1)
+    # G[f, n, s, d] -> [f, n', n] with d = n' - n
+    n_index = np.arange(n_h)
+    d_index = n_index[:, None] - n_index[None, :] + 2 * big_k  # (n', n)
+    d_values = np.arange(-2 * big_k, 2 * big_k + 1)
+    wheel_phase = np.exp(2j * np.pi * np.outer(model.positions, d_values))[:, d_index]
     kernel = np.zeros((nf, 4, n_h, 4, n_h), dtype=complex)
-    for index, bogie in enumerate(_BOGIES):
-        block = (model.kernel_maps[index] @ rail_flat).T.reshape(nf, 2, n_h, 2, n_h)
-        kernel[np.ix_(range(nf), list(bogie), range(n_h), list(bogie), range(n_h))] = block
-    return kernel
+    rail_acc = np.zeros((nf, n_h, 4, n_h), dtype=complex)
+    for bogie in _BOGIES:
+        for i in bogie:
+            for k in bogie:
+                block = wheel_phase[i] * g[:, :, n_index[None, :], model.lag_index[i, k], d_index]
+                kernel[:, i, :, k, :] = block[0]
+                if i == 0:
+                    rail_acc[:, :, k, :] = block[1]
+    return kernel, rail_acc
 
 
 def _responses(model, w, channels, n_samples):
@@ -325,13 +396,8 @@ def _responses(model, w, channels, n_samples):
     w_harmonic, w_shifted = _shifted_frequencies(model, w)
     cell = _cell_receptance(model, w_shifted)  # (nf, n_r, 4, 2)
     rail = cell[:, :, :2, :]  # (nf, n_r, 2, 2)
-    kernel = _kernel(model, rail)
-    # rail under wheel 1, material acceleration: R replaced by -w_r² R
-    rail_acc_flat = (rail * (-(w_shifted**2))[:, :, None, None]).reshape(nf, -1).T
-    rail_acc_kernel = np.zeros((nf, n_h, 4, n_h), dtype=complex)
-    rail_acc_kernel[:, :, list(_BOGIES[0]), :] = (model.rail_maps @ rail_acc_flat).T.reshape(
-        nf, n_h, 2, n_h
-    )
+    # and the rail under wheel 1, material acceleration: R replaced by -w_r² R
+    kernel, rail_acc_kernel = _kernel(model, rail, w_shifted)
 
     # vehicle response to the wheel forces at w + n Omega (eq. 26); a direct solve (a
     # partial-fraction sum would lose the body's tiny high-frequency response)
