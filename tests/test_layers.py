@@ -15,7 +15,7 @@ LAYERS = [
     ("model", ("ridepsd.model",)),
     ("shared", ("ridepsd.grids", "ridepsd.results")),
     ("solvers", ("ridepsd.solvers",)),
-    ("indicators", ("ridepsd.indicators",)),
+    ("indicators and estimation", ("ridepsd.indicators", "ridepsd.estimation")),
     ("online", ("ridepsd.online",)),
     ("studies", ("ridepsd.studies",)),
     ("applications", ("ridepsd.app",)),

@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 __all__ = [
     "CacheWarning",
+    "MeasurementWarning",
     "NotPreparedError",
     "RidepsdWarning",
     "UndampedRailWarning",
@@ -29,6 +30,10 @@ class RidepsdWarning(UserWarning):
 
 class CacheWarning(RidepsdWarning):
     """A cache file was discarded, or the cache folder cannot be written."""
+
+
+class MeasurementWarning(RidepsdWarning):
+    """Measured data that had to be repaired or partly discarded (bad samples, gaps)."""
 
 
 class UndampedRailWarning(RidepsdWarning):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CHANNELS", "KINDS", "Channel", "channel"]
+__all__ = ["CHANNELS", "KINDS", "MEASURABLE_CHANNELS", "Channel", "channel"]
 
 
 KINDS = ("vehicle", "contact_force", "rail", "sleeper", "ballast")
@@ -81,3 +81,8 @@ def channel(name: str) -> Channel:
         return CHANNELS[name]
     except KeyError:
         raise ValueError(f"unknown channel {name!r}; allowed: {', '.join(CHANNELS)}") from None
+
+
+# The channels an on-board monitor measures with accelerometers: car body (above its
+# centre), bogie frames, leading axle box (vertical accelerations, m/s²).
+MEASURABLE_CHANNELS = ("body_acc", "bogie1_acc", "bogie2_acc", "wheel1_acc")

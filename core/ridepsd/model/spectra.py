@@ -36,6 +36,8 @@ __all__ = [
     "check_spectrum_family",
     "chinese_short_wave_psd",
     "german_psd",
+    "roughness_class",
+    "roughness_class_bounds",
     "spatial_to_temporal_per_hz",
     "spectrum_by_name",
     "spectrum_for_class",
@@ -52,6 +54,30 @@ AMERICAN_ROUGHNESS_CM2_RAD_PER_M = {
     6: 0.0339,
 }
 AMERICAN_K = 0.25
+
+
+def roughness_class_bounds() -> dict[int, tuple[float, float]]:
+    """Each FRA class's range of A_v (cm²·rad/m): between the geometric means of its
+    tabulated A_v and its neighbours' (class 1 unbounded above, class 6 below), so that
+    an A_v between two classes belongs to the nearer one in dB."""
+    classes = sorted(AMERICAN_ROUGHNESS_CM2_RAD_PER_M)
+    values = [AMERICAN_ROUGHNESS_CM2_RAD_PER_M[c] for c in classes]
+    bounds = {}
+    for i, c in enumerate(classes):
+        upper = np.inf if i == 0 else float(np.sqrt(values[i - 1] * values[i]))
+        lower = 0.0 if i == len(classes) - 1 else float(np.sqrt(values[i] * values[i + 1]))
+        bounds[c] = (lower, upper)
+    return bounds
+
+
+def roughness_class(a_v: float) -> int:
+    """The FRA class whose range (:func:`roughness_class_bounds`) holds ``a_v``."""
+    for c, (lower, upper) in roughness_class_bounds().items():
+        if lower < a_v <= upper:
+            return c
+    raise ValueError(f"A_v = {a_v!r} cm² rad/m: need a positive roughness")
+
+
 AMERICAN_CUTOFF_RAD_PER_M = 0.8245
 
 GERMAN_ROUGHNESS_M2_RAD_PER_M = {"low": 4.032e-7, "high": 1.080e-6}
@@ -141,6 +167,25 @@ class TrackSpectrum:
     def switch_frequencies_hz(self, speed_mps: float) -> tuple[float, ...]:
         """Temporal frequencies (Hz) of the discontinuities at ``speed_mps``."""
         return tuple(speed_mps / wavelength for wavelength in self.switch_wavelengths_m)
+
+    @property
+    def roughness(self) -> float | None:
+        """A_v of the roughness-scaled part, cm²·rad/m (FRA classes; None for German)."""
+        if self.family == "german":
+            return None
+        return AMERICAN_ROUGHNESS_CM2_RAD_PER_M[int(self.level)]
+
+    def temporal_parts_per_hz(self, frequency_hz: np.ndarray, speed_mps: float) -> dict:
+        """The temporal one-sided PSD per Hz (m²/Hz) split into the part that scales with
+        the roughness (``long``: eq. 60a, or the whole German spectrum) and the fixed
+        short-wave part of the combined spectra (``short``: eq. 60b below 1 m; zero for
+        the others). They add up to :meth:`temporal_psd_per_hz`."""
+        f = np.asarray(frequency_hz, dtype=float)
+        total = self.temporal_psd_per_hz(f, speed_mps)
+        if self.family != "combined":
+            return {"long": total, "short": np.zeros_like(total)}
+        long = f <= speed_mps / SWITCH_WAVELENGTH_M  # wavelength v / f >= 1 m
+        return {"long": np.where(long, total, 0.0), "short": np.where(long, 0.0, total)}
 
 
 def spatial_to_temporal_per_hz(spatial_psd, frequency_hz: np.ndarray, speed_mps: float):

@@ -1,0 +1,133 @@
+"""The model side of an estimate: output PSD per unit irregularity PSD at one speed.
+
+A :class:`UnitGains` holds, per measurable channel, the (period-mean) ratio of output PSD
+to irregularity PSD on a frequency grid; a *gain source* is any callable
+``speed_mps -> UnitGains``. Two are built here from the solvers:
+
+- :func:`fixed_gains`: the fixed-vehicle model's |H|² (:mod:`ridepsd.solvers.fixed`;
+  time invariant, about 0.2 s per speed);
+- :func:`moving_gains`: the moving model's period mean (the harmonic solver, a few s per
+  speed), which is what a Welch estimate over many sleeper periods measures.
+
+Both cache their results per speed rounded to ``speed_step_mps``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ridepsd.grids import frequency_grid
+from ridepsd.model.channels import MEASURABLE_CHANNELS
+from ridepsd.model.params import ModelParameters
+from ridepsd.solvers.fixed import fixed_transfer_functions
+from ridepsd.solvers.moving import MovingOptions, moving_unit_response
+
+__all__ = ["GainSource", "UnitGains", "fixed_gains", "gain_grid", "moving_gains"]
+
+
+@dataclass(frozen=True)
+class UnitGains:
+    """Output PSD per unit irregularity PSD of the measurable channels at one speed.
+
+    Attributes
+    ----------
+    speed_mps : float
+    frequencies_hz : ndarray, (n,)
+        Increasing, Hz.
+    gains : dict of str -> ndarray (n,)
+        Per channel, (m/s²)² per m² (PSD ratio).
+    """
+
+    speed_mps: float
+    frequencies_hz: np.ndarray
+    gains: dict
+
+    def at(self, name: str, frequencies_hz: np.ndarray) -> np.ndarray:
+        """Gain of ``name`` at ``frequencies_hz`` (linear in log f; 0 outside the grid)."""
+        f = np.asarray(frequencies_hz, dtype=float)
+        log_grid = np.log(self.frequencies_hz)
+        inside = (f >= self.frequencies_hz[0]) & (f <= self.frequencies_hz[-1])
+        out = np.zeros_like(f)
+        out[inside] = np.interp(np.log(f[inside]), log_grid, self.gains[name])
+        return out
+
+
+GainSource = Callable[[float], UnitGains]
+
+
+def gain_grid(params: ModelParameters, speed_mps: float, f_max_hz: float) -> np.ndarray:
+    """The frequencies a gain source computes at one speed: 0.2 Hz to ``f_max_hz``, log
+    points plus 24 points per sleeper bay of wavenumber above 200 Hz (the wheelbase
+    fringes) and the sleeper-passing multiples (:func:`ridepsd.grids.frequency_grid`)."""
+    return frequency_grid(
+        0.2,
+        f_max_hz,
+        1500,
+        speed_mps=speed_mps,
+        sleeper_spacing_m=params.track.sleeper_spacing_m,
+        points_per_bay=24,
+    )
+
+
+def _cached(compute: Callable[[float], UnitGains], speed_step_mps: float) -> GainSource:
+    store: dict[float, UnitGains] = {}
+
+    def source(speed_mps: float) -> UnitGains:
+        if not (np.isfinite(speed_mps) and speed_mps > 0):
+            raise ValueError(f"speed {speed_mps!r} m/s: need a finite speed > 0")
+        key = round(round(speed_mps / speed_step_mps) * speed_step_mps, 9) or speed_step_mps
+        if key not in store:
+            if len(store) > 512:
+                store.pop(next(iter(store)))
+            store[key] = compute(key)
+        return store[key]
+
+    return source
+
+
+def fixed_gains(
+    params: ModelParameters, *, f_max_hz: float = 1100.0, speed_step_mps: float = 0.1
+) -> GainSource:
+    """Gain source of the fixed-vehicle model: |H_c(f)|² per channel.
+
+    Examples
+    --------
+    >>> from ridepsd import monitor_parameters
+    >>> gains = fixed_gains(monitor_parameters())(30.0)
+    >>> sorted(gains.gains) == sorted(MEASURABLE_CHANNELS), float(gains.frequencies_hz[0])
+    (True, 0.2)
+    """
+
+    def compute(speed_mps: float) -> UnitGains:
+        f = gain_grid(params, speed_mps, f_max_hz)
+        h = fixed_transfer_functions(params, speed_mps, f)
+        return UnitGains(speed_mps, f, {c: np.abs(h[c]) ** 2 for c in MEASURABLE_CHANNELS})
+
+    return _cached(compute, speed_step_mps)
+
+
+def moving_gains(
+    params: ModelParameters,
+    *,
+    options: MovingOptions | None = None,
+    f_max_hz: float = 1100.0,
+    speed_step_mps: float = 0.25,
+) -> GainSource:
+    """Gain source of the moving model: the period mean of the unit-spectrum responses
+    (eq. 59 averaged over the sleeper period), by default with the harmonic solver."""
+    options = options or MovingOptions(solver="harmonic", m=40)
+
+    def compute(speed_mps: float) -> UnitGains:
+        f = gain_grid(params, speed_mps, f_max_hz)
+        response, _ = moving_unit_response(
+            params, speed_mps, f, options=options, channels=MEASURABLE_CHANNELS
+        )
+        weights = np.ones(response.gain.shape[0])
+        weights[[0, -1]] = 0.5
+        mean = np.tensordot(weights / weights.sum(), response.gain, axes=1)
+        return UnitGains(speed_mps, f, dict(zip(MEASURABLE_CHANNELS, mean, strict=True)))
+
+    return _cached(compute, speed_step_mps)

@@ -1,0 +1,527 @@
+"""Measured vs predicted spectra, the track roughness behind them, and the vehicle's fit.
+
+**Model of a measured band.** Every predicted PSD is linear in the irregularity PSD. With
+the configured spectrum split into the part that scales with the roughness A_v and the
+fixed short-wave part (:meth:`ridepsd.model.spectra.TrackSpectrum.temporal_parts_per_hz`),
+the expected Welch estimate of channel c at bin k is
+
+    mu_k(theta) = g_c [theta a_long(f_k) + a_short(f_k)] + n_c,
+    a_part(f_k) = int G_c(f) S_part(f) K(f - f_k) df,
+
+with G_c the unit gain (:mod:`ridepsd.estimation.models`), K the Hann segment's spectral
+window (the prediction smoothed by the same kernel as the measurement), n_c the sensor
+noise floor and g_c the channel's calibration gain (1 until :func:`calibrate`);
+theta = A_v / A_v(configured). A band's mean P_b over its bins is modelled as
+mu_b chi²_nu / nu with the degrees of freedom nu_b of :meth:`WelchSpectrum.dof`.
+
+**Estimate.** One-third-octave bands, bins at the sleeper-passing multiples k v / l
+masked. The channels an accelerometer set provides are coherent (one irregularity drives
+them all), so their periodograms share their randomness and cannot be added as independent
+evidence: each band is taken from the one channel with the most Fisher information there
+(decided from the prediction, not the data), and the bands, disjoint in frequency, are
+independent. theta maximises the Gamma likelihood sum_b (nu_b / 2)(-ln mu_b - P_b / mu_b)
+(Fisher scoring in ln theta); its standard error is the inverse Fisher information, the
+interval ln theta +- z SE. Class probabilities follow from the same normal law of ln A_v
+over the class ranges of :func:`ridepsd.model.spectra.roughness_class_bounds`.
+
+**Deviation and fit.** Per channel and band the ratio P_b / mu_b (configured roughness)
+with its chi-square interval and a flag at the false-alarm rate ``band_false_alarm``;
+per channel the deviance sum_b nu_b (r_b - 1 - ln r_b) about the channel's own best
+theta with its chi-square p-value: a vehicle that does not behave like the model changes
+the shape of the spectra, which no roughness scale can absorb.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+import scipy.stats
+
+from ridepsd.estimation.models import GainSource
+from ridepsd.estimation.spectra import (
+    KERNEL_BINS,
+    SectionSpectra,
+    WelchCovariance,
+    WelchSpectrum,
+    third_octave_bands,
+)
+from ridepsd.model.params import ModelParameters
+from ridepsd.model.spectra import TrackSpectrum, roughness_class_bounds, spectrum_by_name
+
+__all__ = [
+    "BandFit",
+    "ChannelFit",
+    "EstimatorOptions",
+    "RoughnessEstimate",
+    "SectionEstimate",
+    "calibrate",
+    "estimate_section",
+]
+
+DEFAULT_BAND_LIMITS_HZ = {
+    "body_acc": (0.5, 20.0),
+    "bogie1_acc": (1.0, 200.0),
+    "bogie2_acc": (1.0, 200.0),
+    "wheel1_acc": (2.0, 800.0),
+}
+
+
+@dataclass(frozen=True)
+class EstimatorOptions:
+    """What an estimate assumes.
+
+    Attributes
+    ----------
+    spectrum : str
+        The configured irregularity spectrum (its A_v is the reference of theta).
+    noise_psd : dict of str -> float
+        Sensor noise floor per channel, white, (m/s²)²/Hz (default 0).
+    band_limits_hz : dict of str -> (float, float)
+        Bands used per channel (also cut at 0.8 x Nyquist and 3 Welch bins).
+    calibration : dict of str -> float
+        Per-channel gains g_c (from :func:`calibrate`; default 1).
+    passing_mask_bins : float
+        Bins within this many bins of a sleeper-passing multiple are masked.
+    levels : tuple of float
+        Confidence levels of the roughness intervals.
+    band_false_alarm : float
+        False-alarm rate of one band's deviation flag.
+    fault_false_alarm : float
+        False-alarm rate of a section's vehicle-fault flag (all its tests together).
+    min_bins : int
+        A band needs this many unmasked bins.
+    """
+
+    spectrum: str = "fra4"
+    noise_psd: dict = field(default_factory=dict)
+    band_limits_hz: dict = field(default_factory=lambda: dict(DEFAULT_BAND_LIMITS_HZ))
+    calibration: dict = field(default_factory=dict)
+    passing_mask_bins: float = 1.5
+    levels: tuple = (0.9, 0.95)
+    band_false_alarm: float = 0.01
+    fault_false_alarm: float = 0.01
+    min_bins: int = 2
+
+    def __post_init__(self):
+        track = spectrum_by_name(self.spectrum)
+        if track.roughness is None:
+            raise ValueError(f"spectrum {self.spectrum!r} has no FRA roughness A_v to scale")
+        for level in self.levels:
+            if not 0 < level < 1:
+                raise ValueError(f"levels {self.levels}: need values in (0, 1)")
+        for rate in (self.band_false_alarm, self.fault_false_alarm):
+            if not 0 < rate < 0.5:
+                raise ValueError(f"false-alarm rate {rate!r}: need 0 < rate < 0.5")
+
+    @property
+    def track(self) -> TrackSpectrum:
+        return spectrum_by_name(self.spectrum)
+
+
+@dataclass(frozen=True)
+class BandFit:
+    """One channel's band: measured, expected, and their ratio.
+
+    ``measured`` and the ``expected_*`` values are mean PSDs over the band's bins,
+    (m/s²)²/Hz; ``ratio`` = measured / expected at the configured roughness with its
+    chi-square interval (``ratio_low``, ``ratio_high``, at 1 - band_false_alarm) and
+    ``deviates`` when 1 lies outside it.
+    """
+
+    lower_hz: float
+    centre_hz: float
+    upper_hz: float
+    bins: int
+    dof: float
+    measured: float
+    expected_long: float
+    expected_short: float
+    noise: float
+    ratio: float
+    ratio_low: float
+    ratio_high: float
+    deviates: bool
+    covariance: WelchCovariance | None = field(default=None, repr=False, compare=False)
+    bin_index: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def expected(self, theta: float) -> float:
+        return theta * self.expected_long + self.expected_short + self.noise
+
+
+@dataclass(frozen=True)
+class ChannelFit:
+    """One channel of a section: its bands, its own roughness scale and its fit.
+
+    ``theta`` and ``theta_se_log`` are the channel's own estimate (ln-scale standard error);
+    ``deviance`` the misfit about it with ``p_value`` (chi-square, bands - 1 dof).
+    """
+
+    channel: str
+    bands: tuple
+    theta: float
+    theta_se_log: float
+    deviance: float
+    p_value: float
+
+
+@dataclass(frozen=True)
+class RoughnessEstimate:
+    """The roughness of a section.
+
+    Attributes
+    ----------
+    theta : float
+        A_v / A_v(configured).
+    a_v : float
+        A_v, cm²·rad/m.
+    se_log : float
+        Standard error of ln A_v.
+    intervals : dict of float -> (float, float)
+        A_v interval per confidence level.
+    class_probabilities : dict of int -> float
+        FRA class 1..6.
+    most_probable_class : int
+    bands : int
+        Bands used (from all channels).
+    """
+
+    theta: float
+    a_v: float
+    se_log: float
+    intervals: dict
+    class_probabilities: dict
+    most_probable_class: int
+    bands: int
+
+    @property
+    def db(self) -> float:
+        """10 log10 theta: dB relative to the configured roughness."""
+        return float(10 * np.log10(self.theta))
+
+
+@dataclass(frozen=True)
+class SectionEstimate:
+    """Everything estimated in one section."""
+
+    section: SectionSpectra
+    roughness: RoughnessEstimate | None
+    channels: dict
+    fault: bool
+    fault_p_value: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (no arrays)."""
+        s = self.section
+        out = {
+            "index": s.index,
+            "start_m": s.start_m,
+            "end_m": s.end_m,
+            "start_s": s.start_s,
+            "end_s": s.end_s,
+            "speed_kmh": s.speed_mps * 3.6,
+            "discarded": dict(s.discarded),
+            "fault": self.fault,
+            "fault_p_value": self.fault_p_value,
+            "channels": {},
+        }
+        if self.roughness is not None:
+            r = self.roughness
+            out["roughness"] = {
+                "theta": r.theta,
+                "db": r.db,
+                "a_v_cm2_rad_per_m": r.a_v,
+                "se_log": r.se_log,
+                "intervals": {f"{level:g}": list(bounds) for level, bounds in r.intervals.items()},
+                "class_probabilities": {str(k): p for k, p in r.class_probabilities.items()},
+                "most_probable_class": r.most_probable_class,
+                "bands": r.bands,
+            }
+        for name, fit in self.channels.items():
+            out["channels"][name] = {
+                "segments": s.spectra[name].segments,
+                "theta": fit.theta,
+                "theta_se_log": fit.theta_se_log,
+                "deviance": fit.deviance,
+                "p_value": fit.p_value,
+                "deviating_bands": int(sum(b.deviates for b in fit.bands)),
+                "bands": [
+                    {
+                        "centre_hz": b.centre_hz,
+                        "dof": b.dof,
+                        "measured": b.measured,
+                        "expected": b.expected(1.0),
+                        "ratio": b.ratio,
+                        "ratio_interval": [b.ratio_low, b.ratio_high],
+                        "deviates": b.deviates,
+                    }
+                    for b in fit.bands
+                ],
+            }
+        return out
+
+
+def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spacing_m):
+    """The channel's :class:`BandFit` list (ratios at the configured roughness)."""
+    name = spectrum.channel
+    f = spectrum.frequencies_hz
+    df = spectrum.resolution_hz
+    lo, hi = options.band_limits_hz.get(name, (1.0, 0.4 * spectrum.sample_rate_hz))
+    lo, hi = max(lo, 3 * df), min(hi, 0.4 * spectrum.sample_rate_hz)
+    bands = third_octave_bands(lo, hi) if hi > lo else np.empty((0, 3))
+    if bands.size == 0:
+        return []
+    last_bin = int(np.searchsorted(f, bands[-1, 2]))
+    noise = float(options.noise_psd.get(name, 0.0))
+    gain = float(options.calibration.get(name, 1.0))
+    fine = spectrum.fine_frequencies_hz(last_bin)
+    positive = fine > 0
+    unit = np.zeros_like(fine)
+    unit[positive] = gains.at(name, fine[positive])
+    parts = options.track.temporal_parts_per_hz(np.where(positive, fine, 1.0), spectrum.speed_mps)
+    scaled = np.where(positive, gain * unit * parts["long"], 0.0)
+    fixed = np.where(positive, gain * unit * parts["short"] + noise, 0.0)
+    covariance = WelchCovariance(spectrum, scaled, fixed, last_bin)
+    configured = covariance.pair_sums(1.0)
+    passing = spectrum.speed_mps / spacing_m
+    nearest = np.abs(f - passing * np.maximum(np.round(f / passing), 1.0))
+    usable = nearest > options.passing_mask_bins * df
+    alpha = options.band_false_alarm
+    out = []
+    for lower, centre, upper in bands:
+        bins = np.flatnonzero((f >= lower) & (f < upper) & usable)
+        if bins.size < options.min_bins:
+            continue
+        measured = float(spectrum.psd[bins].mean())
+        a_long = float(covariance.expected_scaled[bins].mean())
+        a_short = float(covariance.expected_fixed[bins].mean()) - noise
+        mu = a_long + a_short + noise
+        variance = _pair_total(configured, bins, bins) / bins.size**2
+        dof = 2.0 * mu**2 / variance if variance > 0 else np.inf
+        if not mu > 0:
+            continue
+        ratio = measured / mu
+        chi_lo, chi_hi = scipy.stats.chi2.ppf([alpha / 2, 1 - alpha / 2], dof) / dof
+        out.append(
+            BandFit(
+                lower_hz=float(lower),
+                centre_hz=float(centre),
+                upper_hz=float(upper),
+                bins=int(bins.size),
+                dof=dof,
+                measured=measured,
+                expected_long=a_long,
+                expected_short=a_short,
+                noise=noise,
+                ratio=ratio,
+                ratio_low=ratio / chi_hi,
+                ratio_high=ratio / chi_lo,
+                deviates=bool(ratio < chi_lo or ratio > chi_hi),
+                covariance=covariance,
+                bin_index=bins,
+            )
+        )
+    return out
+
+
+def _fit_theta(bands) -> tuple[float, float]:
+    """ML theta and the standard error of ln theta from bands (Fisher scoring; the error
+    from the sandwich I^-1 Var(score) I^-1 with the bands' covariance, since adjacent
+    bands share correlated bins at their edges)."""
+    nu = np.array([b.dof for b in bands])
+    p = np.array([b.measured for b in bands])
+    a = np.array([b.expected_long for b in bands])
+    fixed = np.array([b.expected_short + b.noise for b in bands])
+    if not np.any(a > 0):
+        return float("nan"), float("inf")
+    # start: the information-weighted moment estimate
+    phi = np.log(max(np.sum(nu * (p - fixed).clip(min=0)) / np.sum(nu * a), 1e-6))
+    for _ in range(100):
+        theta = np.exp(phi)
+        mu = theta * a + fixed
+        d_mu = theta * a  # d mu / d phi
+        score = np.sum(0.5 * nu * (p / mu - 1.0) * d_mu / mu)
+        info = np.sum(0.5 * nu * (d_mu / mu) ** 2)
+        step = np.clip(score / info, -2.0, 2.0)
+        phi += step
+        if abs(step) < 1e-10:
+            break
+    theta = np.exp(phi)
+    mu = theta * a + fixed
+    info = np.sum(0.5 * nu * (theta * a / mu) ** 2)
+    weights = 0.5 * nu * theta * a / mu**2  # d score / d P_b
+    variance = weights @ _band_covariance(bands, theta) @ weights
+    return float(theta), float(np.sqrt(variance) / info)
+
+
+def _pair_total(table: np.ndarray, bins_a: np.ndarray, bins_b: np.ndarray) -> float:
+    """sum over i in a, j in b of table[i, j - i] (zero beyond the table's reach)."""
+    reach = 2 * KERNEL_BINS
+    d = bins_b[None, :] - bins_a[:, None]
+    near = np.abs(d) <= reach
+    if not near.any():
+        return 0.0
+    rows = np.broadcast_to(bins_a[:, None], d.shape)[near]
+    return float(table[rows, d[near] + reach].sum())
+
+
+def _band_covariance(bands, theta: float) -> np.ndarray:
+    """Covariance of the band means (n_bands, n_bands) at roughness scale ``theta``
+    (:class:`ridepsd.estimation.spectra.WelchCovariance`). Bands of two channels on the
+    same bin grid are taken as fully coherent (one irregularity drives both: the
+    geometric mean of their covariances), on different grids as independent."""
+    tables = {}
+    for band in bands:
+        key = id(band.covariance)
+        if key not in tables:
+            tables[key] = band.covariance.pair_sums(theta)
+    n = len(bands)
+    cov = np.zeros((n, n))
+    for i, bi in enumerate(bands):
+        for j in range(i, n):
+            bj = bands[j]
+            ti, tj = tables[id(bi.covariance)], tables[id(bj.covariance)]
+            if ti is not tj:
+                si, sj = bi.covariance.spectrum, bj.covariance.spectrum
+                if (si.nperseg, si.sample_rate_hz) != (sj.nperseg, sj.sample_rate_hz):
+                    continue
+                rows = min(ti.shape[0], tj.shape[0])
+                ti = tj = np.sqrt(ti[:rows] * tj[:rows])
+            total = _pair_total(ti, bi.bin_index, bj.bin_index)
+            cov[i, j] = cov[j, i] = total / (bi.bin_index.size * bj.bin_index.size)
+    return cov
+
+
+def _deviance(bands, theta: float) -> tuple[float, float]:
+    """Deviance about ``theta`` and its p-value, the chi-square law matched (Satterthwaite)
+    to the correlation of the bands' standardised residuals."""
+    r = np.array([b.measured / b.expected(theta) for b in bands])
+    nu = np.array([b.dof for b in bands])
+    deviance = float(np.sum(nu * (r - 1.0 - np.log(r))))
+    mu = np.array([b.expected(theta) for b in bands])
+    cov = _band_covariance(bands, theta) / np.outer(mu, mu)
+    scale = 1.0 / np.sqrt(np.diag(cov))
+    corr = cov * np.outer(scale, scale)
+    # one parameter fitted: the residuals live in B - 1 dimensions
+    trace, trace2 = np.trace(corr) - 1.0, np.sum(corr**2) - 1.0
+    if trace <= 0 or trace2 <= 0:
+        return deviance, 1.0
+    c, h = trace2 / trace, trace**2 / trace2
+    return deviance, float(scipy.stats.chi2.sf(deviance / c, h))
+
+
+def _information(band: BandFit) -> float:
+    """Fisher information of ln theta at theta = 1 carried by one band (prediction only)."""
+    return 0.5 * band.dof * (band.expected_long / band.expected(1.0)) ** 2
+
+
+def estimate_section(
+    section: SectionSpectra,
+    gains: GainSource,
+    params: ModelParameters,
+    options: EstimatorOptions | None = None,
+) -> SectionEstimate:
+    """Roughness, class probabilities, band deviations and the vehicle's fit in one section.
+
+    Parameters
+    ----------
+    section : SectionSpectra
+        From :func:`ridepsd.estimation.spectra.section_spectra`.
+    gains : callable
+        Gain source, ``speed_mps -> UnitGains`` (:mod:`ridepsd.estimation.models`).
+    params : ModelParameters
+        The model (its sleeper spacing sets the masked passing frequencies).
+    options : EstimatorOptions, optional
+    """
+    options = options or EstimatorOptions()
+    spacing = params.track.sleeper_spacing_m
+    fits = {}
+    for name, spectrum in section.spectra.items():
+        bands = _channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
+        if not bands:
+            continue
+        theta, se = _fit_theta(bands)
+        deviance, p_value = (
+            _deviance(bands, theta) if np.isfinite(theta) and len(bands) > 1 else (0.0, 1.0)
+        )
+        fits[name] = ChannelFit(name, tuple(bands), theta, se, deviance, p_value)
+    roughness = _combined(fits, options)
+    # the vehicle-fault tests: each channel's fit (Bonferroni over the channels)
+    p_values = [fit.p_value for fit in fits.values()]
+    fault_p = min(1.0, min(p_values) * len(p_values)) if p_values else 1.0
+    return SectionEstimate(
+        section=section,
+        roughness=roughness,
+        channels=fits,
+        fault=bool(fault_p < options.fault_false_alarm),
+        fault_p_value=float(fault_p),
+    )
+
+
+def _combined(fits: dict, options: EstimatorOptions) -> RoughnessEstimate | None:
+    """theta from the most informative channel in each band."""
+    best: dict[float, BandFit] = {}
+    for fit in fits.values():
+        for band in fit.bands:
+            key = round(band.centre_hz, 6)
+            if key not in best or _information(band) > _information(best[key]):
+                best[key] = band
+    bands = [b for b in best.values() if b.expected_long > 0]
+    if not bands:
+        return None
+    theta, se = _fit_theta(bands)
+    if not np.isfinite(theta):
+        return None
+    reference = options.track.roughness
+    a_v = theta * reference
+    intervals = {}
+    for level in options.levels:
+        z = scipy.stats.norm.ppf(0.5 + level / 2)
+        intervals[level] = (float(a_v * np.exp(-z * se)), float(a_v * np.exp(z * se)))
+    probabilities = {}
+    for c, (lower, upper) in roughness_class_bounds().items():
+        hi = scipy.stats.norm.cdf((np.log(upper) - np.log(a_v)) / se) if np.isfinite(upper) else 1
+        lo = scipy.stats.norm.cdf((np.log(lower) - np.log(a_v)) / se) if lower > 0 else 0
+        probabilities[c] = float(hi - lo)
+    return RoughnessEstimate(
+        theta=theta,
+        a_v=float(a_v),
+        se_log=se,
+        intervals=intervals,
+        class_probabilities=probabilities,
+        most_probable_class=max(probabilities, key=probabilities.get),
+        bands=len(bands),
+    )
+
+
+def calibrate(
+    sections,
+    true_theta: float,
+    gains: GainSource,
+    params: ModelParameters,
+    options: EstimatorOptions | None = None,
+) -> dict[str, float]:
+    """Per-channel gains g_c from reference sections of known roughness (theta known):
+    the ML scale of each channel's expected bands, to put in
+    :attr:`EstimatorOptions.calibration`."""
+    options = options or EstimatorOptions()
+    spacing = params.track.sleeper_spacing_m
+    collected: dict[str, list] = {}
+    for section in sections:
+        for name, spectrum in section.spectra.items():
+            bands = _channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
+            collected.setdefault(name, []).extend(bands)
+    out = {}
+    for name, bands in collected.items():
+        # the scale of the whole model term: fit theta with the short part scaled alike
+        scaled = [
+            dataclasses.replace(
+                b, expected_long=true_theta * b.expected_long + b.expected_short, expected_short=0.0
+            )
+            for b in bands
+        ]
+        gain, _ = _fit_theta(scaled)
+        out[name] = gain * float(options.calibration.get(name, 1.0))
+    return out

@@ -1,0 +1,343 @@
+"""Welch spectra of measured channels, section by section of track.
+
+A record is cut into **sections of track distance** (default 200 m, from the integrated
+speed). In each section every channel gets a Welch estimate: Hann segments with 50 %
+overlap whose length is a fixed track length (``segment_length_m``, so the wavelength
+resolution is the same at every speed: N = fs L_seg / v samples), computed with
+:func:`scipy.signal.spectrogram`. A segment is discarded, and counted, when it holds a
+bad sample (NaN: gaps, non-finite, saturated, stalled; :mod:`ridepsd.estimation.records`)
+or when the speed inside it leaves +-5 % of its mean; a channel with fewer than
+``min_segments`` good segments is dropped from the section.
+
+**Statistics of a Welch estimate** (:class:`WelchCovariance`). For a Gaussian signal of
+one-sided PSD S, the DFT of segment a at bin i, X_a(i), is complex Gaussian, and the
+periodograms of two bins of two segments have the covariance |C(i, j; tau)|², with
+
+    C(i, j; tau) = int S(f) W(f - f_i) conj(W(f - f_j)) exp(i 2 pi f tau) df,
+
+W the Hann window's transform (normalised: int |W|² df = 1) and tau the time between
+the segments' starts. C(i, i; 0) is the expected Welch value (the PSD smoothed by the
+window). Summed over the good segment pairs, this gives the covariance of any band means
+(:meth:`WelchCovariance.band_covariance`), for the model's spectrum, not for white noise:
+a vehicle's spectra carry fringes finer than a Welch bin (the bogie centres 18 m apart
+repeat the input 18 m / v later), which correlate bins and even segments that do not
+overlap — computed as if white, the variance of a car-body band estimate came out 10-60 %
+too small. C is evaluated on a grid 8 times finer than the bins, within +-4 bins (the
+Hann main lobe is +-2), for segment lags up to :data:`MAX_LAG` half-segments.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+
+from ridepsd.estimation.records import MeasuredRecord
+
+__all__ = [
+    "SectionOptions",
+    "SectionSpectra",
+    "WelchCovariance",
+    "WelchSpectrum",
+    "section_spectra",
+    "third_octave_bands",
+]
+
+# segment length per channel (m of track): the car body's content lies below ~10 Hz
+DEFAULT_SEGMENT_LENGTH_M = {"body_acc": 100.0, "bogie1_acc": 25.0, "bogie2_acc": 25.0}
+FALLBACK_SEGMENT_LENGTH_M = 25.0
+
+
+@dataclass(frozen=True)
+class SectionOptions:
+    """How a record is cut into sections and segments.
+
+    Attributes
+    ----------
+    section_length_m : float
+        Track length of a section, m.
+    segment_length_m : dict of str -> float
+        Welch segment length per channel, m of track (others: 25 m).
+    max_speed_change : float
+        A segment whose speed leaves ``(1 +- max_speed_change)`` times its mean is discarded.
+    min_segments : int
+        A channel with fewer good segments in a section is dropped from it.
+    min_speed_mps : float
+        Sections slower than this (standstill) are skipped.
+    """
+
+    section_length_m: float = 200.0
+    segment_length_m: dict = field(default_factory=lambda: dict(DEFAULT_SEGMENT_LENGTH_M))
+    max_speed_change: float = 0.05
+    min_segments: int = 4
+    min_speed_mps: float = 2.0
+
+    def __post_init__(self):
+        if not self.section_length_m > 0:
+            raise ValueError(f"section_length_m = {self.section_length_m!r}: need > 0")
+        if not 0 < self.max_speed_change < 1:
+            raise ValueError(f"max_speed_change = {self.max_speed_change!r}: need 0..1")
+        if self.min_segments < 1:
+            raise ValueError(f"min_segments = {self.min_segments!r}: need >= 1")
+
+    def segment_m(self, name: str) -> float:
+        """Welch segment length of channel ``name``, m."""
+        return float(self.segment_length_m.get(name, FALLBACK_SEGMENT_LENGTH_M))
+
+
+@dataclass(frozen=True)
+class WelchSpectrum:
+    """One channel's Welch estimate in one section.
+
+    Attributes
+    ----------
+    channel : str
+    frequencies_hz : ndarray, (n_bins,)
+    psd : ndarray, (n_bins,)
+        One-sided PSD, (m/s²)²/Hz.
+    segments : int
+        Good segments averaged (K).
+    lag_pairs : tuple of int
+        Pairs of good segments 1, 2, ..., :data:`MAX_LAG` half-segments apart.
+    nperseg : int
+        Segment length N, samples.
+    sample_rate_hz : float
+    speed_mps : float
+        Mean speed over the good segments, m/s.
+    """
+
+    channel: str
+    frequencies_hz: np.ndarray
+    psd: np.ndarray
+    segments: int
+    lag_pairs: tuple
+    nperseg: int
+    sample_rate_hz: float
+    speed_mps: float
+
+    @property
+    def resolution_hz(self) -> float:
+        return self.sample_rate_hz / self.nperseg
+
+    def fine_frequencies_hz(self, last_bin: int) -> np.ndarray:
+        """The grid :class:`WelchCovariance` needs the PSD on to cover bins 0..last_bin:
+        :data:`OVERSAMPLE` points per bin from -:data:`KERNEL_BINS` bins (f <= 0 there:
+        the PSD is taken as 0)."""
+        half = KERNEL_BINS * OVERSAMPLE
+        m = np.arange(-half, OVERSAMPLE * last_bin + half + 1)
+        return m * self.resolution_hz / OVERSAMPLE
+
+
+MAX_LAG = 6  # segment lags (half segments) whose periodogram covariance is summed
+OVERSAMPLE = 8  # fine-grid points per Welch bin
+KERNEL_BINS = 4  # half width of the window transform kept, bins
+
+
+_WINDOWS: dict[int, np.ndarray] = {}
+
+
+def _window_transform(nperseg: int) -> np.ndarray:
+    """Hann transform W at k / OVERSAMPLE bins, k = -32..32, normalised sum |W|² = 1."""
+    if nperseg not in _WINDOWS:
+        w = scipy.signal.get_window("hann", nperseg)
+        spectrum = np.fft.fft(w, OVERSAMPLE * nperseg)
+        half = KERNEL_BINS * OVERSAMPLE
+        kept = np.concatenate([spectrum[-half:], spectrum[: half + 1]])
+        _WINDOWS[nperseg] = kept / np.sqrt(np.sum(np.abs(kept) ** 2))
+        if len(_WINDOWS) > 256:
+            _WINDOWS.pop(next(iter(_WINDOWS)))
+    return _WINDOWS[nperseg]
+
+
+class WelchCovariance:
+    """Expected values and covariances of one Welch spectrum's bins, for a PSD that is
+    ``theta`` times one part plus another: S = theta S_scaled + S_fixed.
+
+    Parameters
+    ----------
+    spectrum : WelchSpectrum
+        The estimate (its segment length, good segments and their lags).
+    scaled, fixed : ndarray
+        The two parts of the PSD on :meth:`WelchSpectrum.fine_frequencies_hz`
+        (``last_bin``), (m/s²)²/Hz.
+    last_bin : int
+    """
+
+    def __init__(self, spectrum: WelchSpectrum, scaled, fixed, last_bin: int):
+        self.spectrum = spectrum
+        w = _window_transform(spectrum.nperseg)
+        half = KERNEL_BINS * OVERSAMPLE
+        k = np.arange(-half, half + 1)
+        shifts = np.arange(-2 * KERNEL_BINS, 2 * KERNEL_BINS + 1)  # d = j - i, bins
+        lags = np.arange(MAX_LAG + 1)
+        # H[k, lag, d] = W_k conj(W_{k - 8 d}) exp(i 2 pi k lag / 16)
+        partner = np.zeros((k.size, shifts.size), dtype=complex)
+        for col, d in enumerate(shifts):
+            other = k - OVERSAMPLE * d
+            inside = np.abs(other) <= half
+            partner[inside, col] = np.conj(w[other[inside] + half])
+        phase = np.exp(2j * np.pi * np.outer(k, lags) / (2 * OVERSAMPLE))
+        kernel = (w[:, None, None] * phase[:, :, None] * partner[:, None, :]).reshape(k.size, -1)
+        windows = np.lib.stride_tricks.sliding_window_view
+        self._c = []
+        for part in (scaled, fixed):
+            rows = windows(np.asarray(part, dtype=float), k.size)[::OVERSAMPLE][: last_bin + 1]
+            self._c.append((rows @ kernel).reshape(-1, lags.size, shifts.size))
+        self.expected_scaled = self._c[0][:, 0, 2 * KERNEL_BINS].real
+        self.expected_fixed = self._c[1][:, 0, 2 * KERNEL_BINS].real
+        counts = np.array([spectrum.segments, *spectrum.lag_pairs], dtype=float)
+        self._counts = counts / float(spectrum.segments) ** 2
+        self.shifts = shifts
+
+    def expected(self, theta: float) -> np.ndarray:
+        """Expected Welch value at every bin 0..last_bin."""
+        return theta * self.expected_scaled + self.expected_fixed
+
+    def pair_sums(self, theta: float) -> np.ndarray:
+        """T (n_bins, 2 KERNEL_BINS + 1): T[i, d] = Cov(P(i), P(i + d)) of the
+        segment-averaged estimate (zero for |d| > 2 KERNEL_BINS)."""
+        c = theta * self._c[0] + self._c[1]  # (n_bins, lags, d)
+        q = np.abs(c) ** 2
+        total = self._counts[0] * q[:, 0]
+        # a lag-L pair contributes C_L(i, j) and C_L(j, i): the second is stored at (j, -d)
+        reversed_ = np.zeros_like(q[:, 1:])
+        n = q.shape[0]
+        for col, d in enumerate(self.shifts):
+            source = np.arange(n) + d
+            ok = (source >= 0) & (source < n)
+            reversed_[ok, :, col] = q[source[ok], 1:, self.shifts.size - 1 - col]
+        return total + np.tensordot(q[:, 1:] + reversed_, self._counts[1:], axes=([1], [0]))
+
+
+@dataclass(frozen=True)
+class SectionSpectra:
+    """The Welch spectra of one section of track.
+
+    Attributes
+    ----------
+    index : int
+        Section number along the record (0 = the first full section).
+    start_m, end_m : float
+        Track distance from the record's first sample, m.
+    start_s, end_s : float
+        Time of the section's first and last sample, s.
+    speed_mps : float
+        Mean speed over the section, m/s.
+    spectra : dict of str -> WelchSpectrum
+        The channels with enough good segments.
+    discarded : dict of str -> int
+        Segments discarded per ``<channel>:bad_samples`` / ``<channel>:speed_change``, and
+        channels dropped (``<channel>:dropped``).
+    """
+
+    index: int
+    start_m: float
+    end_m: float
+    start_s: float
+    end_s: float
+    speed_mps: float
+    spectra: dict
+    discarded: dict
+
+
+def section_spectra(record: MeasuredRecord, options: SectionOptions | None = None):
+    """The :class:`SectionSpectra` of every full section of ``record``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ridepsd.estimation.records import MeasuredRecord
+    >>> rng = np.random.default_rng(0)
+    >>> n = 2048 * 41  # 41 s at 20 m/s: 820 m, four full 200 m sections
+    >>> record = MeasuredRecord(2048.0, 0.0, np.full(n, 20.0), {"wheel1_acc": rng.normal(size=n)})
+    >>> sections = section_spectra(record)
+    >>> len(sections), sections[0].spectra["wheel1_acc"].segments
+    (4, 15)
+    """
+    options = options or SectionOptions()
+    fs = record.sample_rate_hz
+    distance = record.distance_m
+    edges = np.arange(0.0, distance[-1] + 1e-9, options.section_length_m)
+    starts = np.searchsorted(distance, edges)
+    out = []
+    for index, (i0, i1) in enumerate(itertools.pairwise(starts)):
+        speed = record.speed_mps[i0:i1]
+        if i1 - i0 < 2 or speed.mean() < options.min_speed_mps:
+            continue
+        spectra, discarded = {}, {}
+        for name, values in record.channels.items():
+            result = _channel_spectrum(name, values[i0:i1], speed, fs, options, discarded)
+            if result is not None:
+                spectra[name] = result
+        out.append(
+            SectionSpectra(
+                index=index,
+                start_m=float(edges[index]),
+                end_m=float(edges[index + 1]),
+                start_s=float(record.start_s + i0 / fs),
+                end_s=float(record.start_s + (i1 - 1) / fs),
+                speed_mps=float(speed.mean()),
+                spectra=spectra,
+                discarded=discarded,
+            )
+        )
+    return out
+
+
+def _channel_spectrum(name, x, speed, fs, options, discarded):
+    nperseg = round(fs * options.segment_m(name) / speed.mean())
+    nperseg = max(nperseg + nperseg % 2, 16)  # even, for the half-segment overlap
+    step = nperseg // 2
+    n_seg = (x.size - nperseg) // step + 1 if x.size >= nperseg else 0
+    if n_seg < 1:
+        discarded[f"{name}:dropped"] = 1
+        return None
+    starts = np.arange(n_seg) * step
+    window = np.lib.stride_tricks.sliding_window_view
+    bad = window(np.isnan(x), nperseg)[starts].any(axis=1)
+    v = window(speed, nperseg)[starts]
+    mean = v.mean(axis=1)
+    moving = (v.max(axis=1) > mean * (1 + options.max_speed_change)) | (
+        v.min(axis=1) < mean * (1 - options.max_speed_change)
+    )
+    good = ~bad & ~moving
+    discarded[f"{name}:bad_samples"] = int(np.count_nonzero(bad))
+    discarded[f"{name}:speed_change"] = int(np.count_nonzero(moving & ~bad))
+    if np.count_nonzero(good) < options.min_segments:
+        discarded[f"{name}:dropped"] = 1
+        return None
+    f, _, sxx = scipy.signal.spectrogram(
+        np.where(np.isnan(x), 0.0, x),
+        fs=fs,
+        window="hann",
+        nperseg=nperseg,
+        noverlap=nperseg - step,
+        detrend="constant",
+        scaling="density",
+        mode="psd",
+    )
+    sxx = sxx[:, :n_seg]
+    return WelchSpectrum(
+        channel=name,
+        frequencies_hz=f,
+        psd=sxx[:, good].mean(axis=1),
+        segments=int(np.count_nonzero(good)),
+        lag_pairs=tuple(
+            int(np.count_nonzero(good[lag:] & good[:-lag])) for lag in range(1, MAX_LAG + 1)
+        ),
+        nperseg=nperseg,
+        sample_rate_hz=fs,
+        speed_mps=float(mean[good].mean()),
+    )
+
+
+def third_octave_bands(f_lo_hz: float, f_hi_hz: float) -> np.ndarray:
+    """Base-10 one-third-octave bands (IEC 61260) inside [f_lo, f_hi]: (n, 3) rows of
+    (lower edge, centre, upper edge), Hz."""
+    k = np.arange(np.floor(10 * np.log10(f_lo_hz)) - 1, np.ceil(10 * np.log10(f_hi_hz)) + 2)
+    centre = 10.0 ** (k / 10.0)
+    lower, upper = centre * 10 ** (-1 / 20), centre * 10 ** (1 / 20)
+    inside = (lower >= f_lo_hz) & (upper <= f_hi_hz)
+    return np.column_stack([lower, centre, upper])[inside]
