@@ -1,4 +1,5 @@
-"""Command line: ``ridepsd predict``, ``ridepsd compare`` and ``ridepsd validate``.
+"""Command line: ``ridepsd predict``, ``compare``, ``validate``, ``precompute``, ``sweep``,
+``synthesize`` and ``estimate`` (:mod:`ridepsd.app.estimate`).
 
 Units at this edge: speed in km/h (``--speed-kmh``), everything printed in SI.
 """
@@ -12,6 +13,8 @@ import sys
 from pathlib import Path
 
 from ridepsd._version import __version__
+from ridepsd.app.estimate import add_commands as add_estimation_commands
+from ridepsd.app.estimate import run_estimate, run_synthesize
 from ridepsd.errors import route_warnings
 from ridepsd.grids import frequency_grid
 from ridepsd.indicators.ride import format_indicators, ride_indicators
@@ -164,6 +167,7 @@ def _build_parser() -> argparse.ArgumentParser:
     validate.add_argument(
         "--out-dir", default="out/montecarlo", help="montecarlo: where table4.md and table4.json go"
     )
+    add_estimation_commands(commands)
     for entry in _plugins():  # dispatched before argparse (they parse their own options)
         commands.add_parser(
             entry.name, help=f"provided by {entry.module}: see 'ridepsd {entry.name} --help'"
@@ -376,6 +380,8 @@ def main(argv: list[str] | None = None) -> int:
             "validate": _validate,
             "precompute": _precompute,
             "sweep": _sweep,
+            "synthesize": run_synthesize,
+            "estimate": run_estimate,
         }
         return handler[args.command](args)
     except (ParameterError, ValueError) as error:

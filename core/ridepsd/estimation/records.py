@@ -170,6 +170,10 @@ def record_from_samples(
         if positive.size == 0:
             raise ValueError("time_s does not advance")
         sample_rate_hz = 1.0 / float(np.median(positive))
+        # refined over the whole span (a median step carries the stamps' rounding)
+        span = float(np.rint((t[-1] - t[0]) * sample_rate_hz))
+        if span > 0:
+            sample_rate_hz = span / float(t[-1] - t[0])
     index = np.rint((t - t[0]) * sample_rate_hz).astype(np.int64)
     first = np.concatenate([[True], np.diff(index) > 0])
     quality["duplicate"] = int(np.count_nonzero(~first))

@@ -211,6 +211,7 @@ class SectionEstimate:
     channels: dict
     fault: bool
     fault_p_value: float
+    excluded_channels: tuple = ()
 
     def to_dict(self) -> dict:
         """JSON-ready summary (no arrays)."""
@@ -225,6 +226,7 @@ class SectionEstimate:
             "discarded": dict(s.discarded),
             "fault": self.fault,
             "fault_p_value": self.fault_p_value,
+            "excluded_channels": list(self.excluded_channels),
             "channels": {},
         }
         if self.roughness is not None:
@@ -379,9 +381,13 @@ def _band_covariance(bands, theta: float) -> np.ndarray:
             tables[key] = band.covariance.pair_sums(theta)
     n = len(bands)
     cov = np.zeros((n, n))
+    reach = 2 * KERNEL_BINS
     for i, bi in enumerate(bands):
         for j in range(i, n):
             bj = bands[j]
+            lo_i, hi_i = bi.bin_index[0], bi.bin_index[-1]
+            if bj.bin_index[0] - hi_i > reach or lo_i - bj.bin_index[-1] > reach:
+                continue  # too far apart on one grid: uncorrelated (other grids: independent)
             ti, tj = tables[id(bi.covariance)], tables[id(bj.covariance)]
             if ti is not tj:
                 si, sj = bi.covariance.spectrum, bj.covariance.spectrum
@@ -447,17 +453,51 @@ def estimate_section(
             _deviance(bands, theta) if np.isfinite(theta) and len(bands) > 1 else (0.0, 1.0)
         )
         fits[name] = ChannelFit(name, tuple(bands), theta, se, deviance, p_value)
-    roughness = _combined(fits, options)
-    # the vehicle-fault tests: each channel's fit (Bonferroni over the channels)
-    p_values = [fit.p_value for fit in fits.values()]
-    fault_p = min(1.0, min(p_values) * len(p_values)) if p_values else 1.0
+    fault_p, culprit = _vehicle_tests(fits)
+    fault = bool(fault_p < options.fault_false_alarm)
+    # channels that the vehicle's fault has moved must not move the roughness estimate:
+    # drop the most implicated one until the others agree (or one is left)
+    kept, p_kept = dict(fits), fault_p
+    while p_kept < options.fault_false_alarm and len(kept) > 1 and culprit is not None:
+        del kept[culprit]
+        p_kept, culprit = _vehicle_tests(kept)
+    excluded = tuple(name for name in fits if name not in kept)
+    roughness = _combined(kept, options)
     return SectionEstimate(
         section=section,
         roughness=roughness,
         channels=fits,
-        fault=bool(fault_p < options.fault_false_alarm),
+        fault=fault,
         fault_p_value=float(fault_p),
+        excluded_channels=excluded,
     )
+
+
+def _vehicle_tests(fits: dict) -> tuple[float, str | None]:
+    """The section's vehicle-fault p-value (Bonferroni over its tests) and the channel most
+    implicated. Tests: each channel's deviance (its spectrum's shape) and, for each pair
+    of channels, the agreement of their own roughness scales (one irregularity drives all;
+    a damper changes the ratio body / bogie or bogie / axle box, which no roughness can),
+    z = ln(theta_a / theta_b) / sqrt(SE_a² + SE_b²) — the channels' errors are positively
+    correlated (same irregularity), so this variance is an upper bound and the test
+    conservative."""
+    tests: list[tuple[float, tuple[str, ...]]] = [(f.p_value, (n,)) for n, f in fits.items()]
+    names = [n for n, f in fits.items() if np.isfinite(f.theta) and np.isfinite(f.theta_se_log)]
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            fa, fb = fits[a], fits[b]
+            z = np.log(fa.theta / fb.theta) / np.hypot(fa.theta_se_log, fb.theta_se_log)
+            tests.append((float(2 * scipy.stats.norm.sf(abs(z))), (a, b)))
+    if not tests:
+        return 1.0, None
+    p_value = min(1.0, min(p for p, _ in tests) * len(tests))
+    # the culprit: the channel in the most failing tests (ties: the smallest p)
+    blame: dict[str, float] = {}
+    for p, involved in tests:
+        for name in involved:
+            blame[name] = blame.get(name, 0.0) - np.log(max(p, 1e-300))
+    culprit = max(blame, key=blame.get) if blame else None
+    return p_value, culprit
 
 
 def _combined(fits: dict, options: EstimatorOptions) -> RoughnessEstimate | None:

@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 # segment length per channel (m of track): the car body's content lies below ~10 Hz
-DEFAULT_SEGMENT_LENGTH_M = {"body_acc": 100.0, "bogie1_acc": 25.0, "bogie2_acc": 25.0}
+DEFAULT_SEGMENT_LENGTH_M = {"body_acc": 50.0, "bogie1_acc": 25.0, "bogie2_acc": 25.0}
 FALLBACK_SEGMENT_LENGTH_M = 25.0
 
 
@@ -190,6 +190,7 @@ class WelchCovariance:
         counts = np.array([spectrum.segments, *spectrum.lag_pairs], dtype=float)
         self._counts = counts / float(spectrum.segments) ** 2
         self.shifts = shifts
+        self._last = None
 
     def expected(self, theta: float) -> np.ndarray:
         """Expected Welch value at every bin 0..last_bin."""
@@ -198,6 +199,8 @@ class WelchCovariance:
     def pair_sums(self, theta: float) -> np.ndarray:
         """T (n_bins, 2 KERNEL_BINS + 1): T[i, d] = Cov(P(i), P(i + d)) of the
         segment-averaged estimate (zero for |d| > 2 KERNEL_BINS)."""
+        if self._last is not None and self._last[0] == theta:
+            return self._last[1]
         c = theta * self._c[0] + self._c[1]  # (n_bins, lags, d)
         q = np.abs(c) ** 2
         total = self._counts[0] * q[:, 0]
@@ -208,7 +211,9 @@ class WelchCovariance:
             source = np.arange(n) + d
             ok = (source >= 0) & (source < n)
             reversed_[ok, :, col] = q[source[ok], 1:, self.shifts.size - 1 - col]
-        return total + np.tensordot(q[:, 1:] + reversed_, self._counts[1:], axes=([1], [0]))
+        table = total + np.tensordot(q[:, 1:] + reversed_, self._counts[1:], axes=([1], [0]))
+        self._last = (theta, table)
+        return table
 
 
 @dataclass(frozen=True)
@@ -259,7 +264,8 @@ def section_spectra(record: MeasuredRecord, options: SectionOptions | None = Non
     options = options or SectionOptions()
     fs = record.sample_rate_hz
     distance = record.distance_m
-    edges = np.arange(0.0, distance[-1] + 1e-9, options.section_length_m)
+    end = distance[-1] + record.speed_mps[-1] / fs  # where the last sample's interval ends
+    edges = np.arange(0.0, end + 1e-6 * options.section_length_m, options.section_length_m)
     starts = np.searchsorted(distance, edges)
     out = []
     for index, (i0, i1) in enumerate(itertools.pairwise(starts)):
