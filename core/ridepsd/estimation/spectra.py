@@ -264,8 +264,11 @@ def section_spectra(record: MeasuredRecord, options: SectionOptions | None = Non
     options = options or SectionOptions()
     fs = record.sample_rate_hz
     distance = record.distance_m
-    end = distance[-1] + record.speed_mps[-1] / fs  # where the last sample's interval ends
-    edges = np.arange(0.0, end + 1e-6 * options.section_length_m, options.section_length_m)
+    # where the last sample's interval ends; a section short of it by under one sample
+    # (the rounding of its sample count) is full
+    step = record.speed_mps[-1] / fs
+    end = distance[-1] + step
+    edges = np.arange(0.0, end + step + 1e-6 * options.section_length_m, options.section_length_m)
     starts = np.searchsorted(distance, edges)
     out = []
     for index, (i0, i1) in enumerate(itertools.pairwise(starts)):
