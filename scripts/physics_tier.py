@@ -1,0 +1,118 @@
+"""Physics-tier validation of the estimator (a long run; figures for the notes).
+
+The vehicle is simulated in time along a route (ridepsd.estimation.physics: moving track
+window, one continuous profile, roughness changing section by section with values
+between the FRA classes, speed ramps between stretches, sensor noise, 2048 Hz sampling);
+the estimator (moving-model gains, calibrated on the first section of known roughness)
+then estimates every other section. Prints JSON: the share of sections whose true A_v
+lies in the 95 % interval, the class accuracy, the fault flags, and with ``--fault`` the
+detection rate and the roughness shift; writes the route plot.
+
+    python scripts/physics_tier.py --out out/physics [--fault 0.5] [--sections 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ridepsd import monitor_parameters
+from ridepsd.estimation.models import moving_gains
+from ridepsd.estimation.physics import simulate_measured_route
+from ridepsd.estimation.roughness import (
+    DEFAULT_BAND_LIMITS_HZ,
+    EstimatorOptions,
+    calibrate,
+    estimate_section,
+)
+from ridepsd.estimation.route import RouteEstimate, Truth
+from ridepsd.estimation.spectra import section_spectra
+from ridepsd.estimation.synthesis import RouteSection
+from ridepsd.progress import ProgressBar
+
+NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "wheel1_acc": 1e-4}
+# A_v / A_v(fra4): classes 6..2 and values between them
+THETAS = (1.0, 0.5, 2.0, 1.3, 0.35, 1.6, 0.7, 1.15, 0.42, 1.85)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default="out/physics")
+    parser.add_argument("--speeds-kmh", default="80,160,250")
+    parser.add_argument("--sections", type=int, default=8, help="sections per speed")
+    parser.add_argument("--fault", type=float, default=1.0, help="secondary damping factor")
+    parser.add_argument("--seed", type=int, default=11)
+    args = parser.parse_args()
+    params = monitor_parameters()
+    speeds = [float(v) / 3.6 for v in args.speeds_kmh.split(",")]
+    route = [
+        RouteSection(v, THETAS[(i * args.sections + j) % len(THETAS)])
+        for i, v in enumerate(speeds)
+        for j in range(args.sections)
+    ]
+    vehicle = params
+    if args.fault != 1.0:
+        damping = params.vehicle.secondary_damping_ns_per_m * args.fault
+        vehicle = dataclasses.replace(
+            params, vehicle=dataclasses.replace(params.vehicle, secondary_damping_ns_per_m=damping)
+        )
+    start = time.perf_counter()
+    with ProgressBar(1000, "simulate", "permille") as bar:
+        record, truth = simulate_measured_route(
+            params,
+            route,
+            noise_psd=NOISE,
+            vehicle=vehicle,
+            seed=args.seed,
+            progress=lambda f: bar.update(int(1000 * f)),
+        )
+    simulated = time.perf_counter() - start
+    gains = moving_gains(params)
+    # the simulator's Newmark rule is accurate to ~1 % in frequency up to ~400 Hz
+    limits = dict(DEFAULT_BAND_LIMITS_HZ, wheel1_acc=(2.0, 400.0))
+    base = EstimatorOptions(noise_psd=NOISE, band_limits_hz=limits)
+    sections = section_spectra(record)
+    calibration = calibrate(sections[:1], truth.theta[0], gains, params, base)
+    options = dataclasses.replace(base, calibration=calibration)
+    estimates = [estimate_section(s, gains, params, options) for s in sections[1:]]
+    inside, right, shifts = [], [], []
+    for e in estimates:
+        true = truth.a_v[e.section.index]
+        r = e.roughness
+        inside.append(bool(r.intervals[0.95][0] <= true <= r.intervals[0.95][1]))
+        right.append(r.most_probable_class == truth.true_class[e.section.index])
+        shifts.append(float(np.log(r.a_v / true) / r.se_log))
+    out = Path(args.out)
+    route_estimate = RouteEstimate(tuple(estimates), options, dict(record.quality))
+    route_estimate.write(out)
+    known = Truth(
+        truth.start_m,
+        truth.end_m,
+        truth.a_v,
+        truth.true_class,
+        np.full(truth.a_v.size, args.fault != 1.0),
+    )
+    route_estimate.plot(out / "roughness.png", truth=known)
+    summary = {
+        "sections_estimated": len(estimates),
+        "route_km": len(route) * 0.2,
+        "simulated_s": round(simulated, 1),
+        "signal_s": round(record.n_samples / record.sample_rate_hz, 1),
+        "calibration_db": {k: round(10 * np.log10(v), 3) for k, v in calibration.items()},
+        "inside_95": float(np.mean(inside)),
+        "class_right": float(np.mean(right)),
+        "fault_flags": float(np.mean([e.fault for e in estimates])),
+        "mean_z": float(np.mean(shifts)),
+        "secondary_damping_factor": args.fault,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary, indent=1))
+
+
+if __name__ == "__main__":
+    main()
