@@ -25,6 +25,9 @@ demo: $(STAMP)
 	$(BIN)/ridepsd compare --speed-kmh 100 --track-class 6 --plot $(OUT)/compare_100kmh.png
 	$(BIN)/ridepsd validate fixed
 	$(BIN)/ridepsd validate moving
+	$(BIN)/ridepsd synthesize --out $(OUT)/measured --seed 1
+	$(BIN)/ridepsd estimate $(OUT)/measured/record.csv --out $(OUT)/estimate \
+		--truth $(OUT)/measured/truth.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -1,7 +1,8 @@
 """``ridepsd synthesize`` and ``ridepsd estimate``: measured records and what they say.
 
 ``synthesize`` writes a seeded ground-truth record (statistics tier,
-:mod:`ridepsd.estimation.synthesis`): ``record.csv`` and ``truth.json`` beside it.
+:mod:`ridepsd.estimation.synthesis`, or physics tier, :mod:`ridepsd.estimation.physics`):
+``record.csv`` and ``truth.json`` beside it.
 ``estimate`` reads a record CSV (``time_s,speed_mps,<channel>,...``) and writes
 ``sections.json``, ``sections.csv``, ``roughness.png`` (along the route, with the truth
 when ``--truth`` is given) and ``bands.png`` (measured vs predicted bands of the section
@@ -11,19 +12,23 @@ that deviates most).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
 from ridepsd.estimation.models import fixed_gains, moving_gains
+from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
 from ridepsd.estimation.records import read_csv, write_csv
-from ridepsd.estimation.roughness import EstimatorOptions
+from ridepsd.estimation.roughness import EstimatorOptions, calibrate
 from ridepsd.estimation.route import Truth, estimate_record, read_truth
-from ridepsd.estimation.spectra import SectionOptions
+from ridepsd.estimation.spectra import SectionOptions, section_spectra
 from ridepsd.estimation.synthesis import RouteSection, synthesize_route
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.model.params import load_parameters, monitor_parameters
+from ridepsd.online.cache import cache_key
+from ridepsd.progress import ProgressBar
 
 __all__ = ["add_commands", "run_estimate", "run_synthesize"]
 
@@ -55,7 +60,16 @@ def add_commands(commands) -> None:
     """The two subcommands on an argparse subparsers object."""
     synth = commands.add_parser("synthesize", help="a seeded ground-truth measured record")
     synth.add_argument("--out", required=True, help="folder for record.csv and truth.json")
-    synth.add_argument("--model", choices=["fixed", "moving"], default="moving")
+    synth.add_argument(
+        "--tier",
+        choices=["statistics", "physics"],
+        default="statistics",
+        help="statistics: Gaussian records through the model (fast); physics: the vehicle "
+        "simulated in time on a physical track (minutes per km)",
+    )
+    synth.add_argument(
+        "--model", choices=["fixed", "moving"], default="moving", help="statistics tier's model"
+    )
     synth.add_argument("--spectrum", default="fra4", help="configured spectrum (default fra4)")
     synth.add_argument(
         "--channels", default="body_acc,bogie1_acc,wheel1_acc", help="comma-separated channels"
@@ -88,7 +102,15 @@ def add_commands(commands) -> None:
     est.add_argument("--spectrum", default="fra4", help="configured spectrum (default fra4)")
     est.add_argument("--section-length-m", type=float, default=200.0)
     est.add_argument("--noise", help="sensor noise floors, 'channel=(m/s^2)^2/Hz,...'")
-    est.add_argument("--calibration", help="JSON of per-channel gains (from a reference run)")
+    est.add_argument(
+        "--calibration", help="calibration.json of an earlier --calibrate run (same parameters)"
+    )
+    est.add_argument(
+        "--calibrate",
+        metavar="SECTION:A_V",
+        help="fit per-channel gains on section SECTION of known A_V (cm^2 rad/m), write "
+        "calibration.json in --out and use them",
+    )
     est.add_argument("--params", help="parameter file (TOML); default: monitor parameters")
 
 
@@ -97,8 +119,6 @@ def _params(path):
 
 
 def run_synthesize(args: argparse.Namespace) -> int:
-    import dataclasses
-
     params = _params(args.params)
     channels = tuple(filter(None, args.channels.split(",")))
     unknown = set(channels) - set(MEASURABLE_CHANNELS)
@@ -120,16 +140,32 @@ def run_synthesize(args: argparse.Namespace) -> int:
             params,
             vehicle=dataclasses.replace(params.vehicle, secondary_damping_ns_per_m=damping),
         )
-    record, truth = synthesize_route(
-        route,
-        _gains(args.model, vehicle),
-        spectrum=args.spectrum,
-        channels=channels,
-        section_length_m=args.section_length_m,
-        sample_rate_hz=args.sample_rate_hz,
-        noise_psd={c: p for c, p in _noise(args.noise).items() if c in channels},
-        seed=args.seed,
-    )
+    noise = {c: p for c, p in _noise(args.noise).items() if c in channels}
+    if args.tier == "physics":
+        with ProgressBar(1000, "simulate", "permille") as bar:
+            record, truth = simulate_measured_route(
+                params,
+                route,
+                spectrum=args.spectrum,
+                channels=channels,
+                section_length_m=args.section_length_m,
+                noise_psd=noise,
+                vehicle=vehicle,
+                options=PhysicsOptions(sample_rate_hz=args.sample_rate_hz),
+                seed=args.seed,
+                progress=lambda fraction: bar.update(int(1000 * fraction)),
+            )
+    else:
+        record, truth = synthesize_route(
+            route,
+            _gains(args.model, vehicle),
+            spectrum=args.spectrum,
+            channels=channels,
+            section_length_m=args.section_length_m,
+            sample_rate_hz=args.sample_rate_hz,
+            noise_psd=noise,
+            seed=args.seed,
+        )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(record, out / "record.csv")
@@ -143,7 +179,8 @@ def run_synthesize(args: argparse.Namespace) -> int:
     document = {
         **known.to_dict(),
         "spectrum": args.spectrum,
-        "model": args.model,
+        "tier": args.tier,
+        "model": args.model if args.tier == "statistics" else "time-domain simulation",
         "speed_mps": truth.speed_mps.tolist(),
         "secondary_damping_factor": args.degrade_secondary_damping,
         "seed": args.seed,
@@ -156,23 +193,56 @@ def run_synthesize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parameter_key(params, model: str) -> str:
+    return cache_key({"params": dataclasses.asdict(params), "gains": model})
+
+
+def _load_calibration(path, params, model: str) -> dict:
+    document = json.loads(Path(path).read_text())
+    if document.get("parameter_key") != _parameter_key(params, model):
+        raise ValueError(f"{path} was fitted for another parameter set or model; calibrate again")
+    return {name: float(g) for name, g in document["gains"].items()}
+
+
 def run_estimate(args: argparse.Namespace) -> int:
     params = _params(args.params)
-    calibration = json.loads(Path(args.calibration).read_text()) if args.calibration else {}
+    gains = _gains(args.model, params)
+    calibration = (
+        _load_calibration(args.calibration, params, args.model) if args.calibration else {}
+    )
     options = EstimatorOptions(
         spectrum=args.spectrum, noise_psd=_noise(args.noise), calibration=calibration
     )
     truth = read_truth(args.truth) if args.truth else None
     record = read_csv(args.record)
-    route = estimate_record(
-        record,
-        _gains(args.model, params),
-        params,
-        sections=SectionOptions(section_length_m=args.section_length_m),
-        options=options,
-        progress=True,
-    )
+    sections = SectionOptions(section_length_m=args.section_length_m)
     out = Path(args.out)
+    if args.calibrate:
+        index, _, a_v = args.calibrate.partition(":")
+        reference = [s for s in section_spectra(record, sections) if s.index == int(index)]
+        if not reference:
+            raise ValueError(f"--calibrate: the record has no full section {index}")
+        theta = float(a_v) / options.track.roughness
+        fitted = calibrate(reference, theta, gains, params, options)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "calibration.json").write_text(
+            json.dumps(
+                {
+                    "parameter_key": _parameter_key(params, args.model),
+                    "reference": {"section": int(index), "a_v_cm2_rad_per_m": float(a_v)},
+                    "gains": fitted,
+                },
+                indent=1,
+            )
+        )
+        print(
+            "calibration gains (dB): "
+            + ", ".join(f"{name} {10 * np.log10(g):+.2f}" for name, g in fitted.items())
+        )
+        options = dataclasses.replace(options, calibration=fitted)
+    route = estimate_record(
+        record, gains, params, sections=sections, options=options, progress=True
+    )
     written = route.write(out)
     if not route.sections:
         raise ValueError(f"{args.record}: no full {args.section_length_m:g} m section")

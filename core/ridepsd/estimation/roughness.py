@@ -186,6 +186,9 @@ class RoughnessEstimate:
     most_probable_class : int
     bands : int
         Bands used (from all channels).
+    track : str
+        ``rougher`` / ``smoother`` than configured (theta = 1 outside the interval of
+        the widest level), or ``as configured``.
     """
 
     theta: float
@@ -195,6 +198,7 @@ class RoughnessEstimate:
     class_probabilities: dict
     most_probable_class: int
     bands: int
+    track: str = "as configured"
 
     @property
     def db(self) -> float:
@@ -240,6 +244,7 @@ class SectionEstimate:
                 "class_probabilities": {str(k): p for k, p in r.class_probabilities.items()},
                 "most_probable_class": r.most_probable_class,
                 "bands": r.bands,
+                "track": r.track,
             }
         for name, fit in self.channels.items():
             out["channels"][name] = {
@@ -291,36 +296,43 @@ def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, sp
     nearest = np.abs(f - passing * np.maximum(np.round(f / passing), 1.0))
     usable = nearest > options.passing_mask_bins * df
     alpha = options.band_false_alarm
-    out = []
+    rows = []
     for lower, centre, upper in bands:
         bins = np.flatnonzero((f >= lower) & (f < upper) & usable)
         if bins.size < options.min_bins:
             continue
-        measured = float(spectrum.psd[bins].mean())
         a_long = float(covariance.expected_scaled[bins].mean())
         a_short = float(covariance.expected_fixed[bins].mean()) - noise
         mu = a_long + a_short + noise
         variance = _pair_total(configured, bins, bins) / bins.size**2
-        dof = 2.0 * mu**2 / variance if variance > 0 else np.inf
-        if not mu > 0:
-            continue
-        ratio = measured / mu
-        chi_lo, chi_hi = scipy.stats.chi2.ppf([alpha / 2, 1 - alpha / 2], dof) / dof
+        if mu > 0 and variance > 0:
+            rows.append((lower, centre, upper, bins, a_long, a_short, 2.0 * mu**2 / variance))
+    if not rows:
+        return []
+    dofs = np.array([row[-1] for row in rows])
+    chi_lo = scipy.stats.chi2.ppf(alpha / 2, dofs) / dofs
+    chi_hi = scipy.stats.chi2.ppf(1 - alpha / 2, dofs) / dofs
+    out = []
+    for (lower, centre, upper, bins, a_long, a_short, dof), lo_k, hi_k in zip(
+        rows, chi_lo, chi_hi, strict=True
+    ):
+        measured = float(spectrum.psd[bins].mean())
+        ratio = measured / (a_long + a_short + noise)
         out.append(
             BandFit(
                 lower_hz=float(lower),
                 centre_hz=float(centre),
                 upper_hz=float(upper),
                 bins=int(bins.size),
-                dof=dof,
+                dof=float(dof),
                 measured=measured,
                 expected_long=a_long,
                 expected_short=a_short,
                 noise=noise,
                 ratio=ratio,
-                ratio_low=ratio / chi_hi,
-                ratio_high=ratio / chi_lo,
-                deviates=bool(ratio < chi_lo or ratio > chi_hi),
+                ratio_low=ratio / hi_k,
+                ratio_high=ratio / lo_k,
+                deviates=bool(ratio < lo_k or ratio > hi_k),
                 covariance=covariance,
                 bin_index=bins,
             )
@@ -361,12 +373,17 @@ def _fit_theta(bands) -> tuple[float, float]:
 def _pair_total(table: np.ndarray, bins_a: np.ndarray, bins_b: np.ndarray) -> float:
     """sum over i in a, j in b of table[i, j - i] (zero beyond the table's reach)."""
     reach = 2 * KERNEL_BINS
-    d = bins_b[None, :] - bins_a[:, None]
-    near = np.abs(d) <= reach
-    if not near.any():
+    lo = max(bins_a[0], bins_b[0] - reach)
+    hi = min(bins_a[-1], bins_b[-1] + reach)
+    if lo > hi:
         return 0.0
-    rows = np.broadcast_to(bins_a[:, None], d.shape)[near]
-    return float(table[rows, d[near] + reach].sum())
+    in_a = np.zeros(hi - lo + 1, bool)
+    in_a[bins_a[(bins_a >= lo) & (bins_a <= hi)] - lo] = True
+    in_b = np.zeros(hi - lo + 1 + 2 * reach, bool)  # bins lo - reach .. hi + reach
+    near = bins_b[(bins_b >= lo - reach) & (bins_b <= hi + reach)]
+    in_b[near - (lo - reach)] = True
+    partner = np.lib.stride_tricks.sliding_window_view(in_b, 2 * reach + 1)  # [i, d + reach]
+    return float(np.sum(table[lo : hi + 1] * (in_a[:, None] & partner)))
 
 
 def _band_covariance(bands, theta: float) -> np.ndarray:
@@ -525,6 +542,8 @@ def _combined(fits: dict, options: EstimatorOptions) -> RoughnessEstimate | None
         hi = scipy.stats.norm.cdf((np.log(upper) - np.log(a_v)) / se) if np.isfinite(upper) else 1
         lo = scipy.stats.norm.cdf((np.log(lower) - np.log(a_v)) / se) if lower > 0 else 0
         probabilities[c] = float(hi - lo)
+    low, high = intervals[max(options.levels)]
+    relative = "rougher" if low > reference else "smoother" if high < reference else "as configured"
     return RoughnessEstimate(
         theta=theta,
         a_v=float(a_v),
@@ -533,6 +552,7 @@ def _combined(fits: dict, options: EstimatorOptions) -> RoughnessEstimate | None
         class_probabilities=probabilities,
         most_probable_class=max(probabilities, key=probabilities.get),
         bands=len(bands),
+        track=relative,
     )
 
 

@@ -205,12 +205,13 @@ class WelchCovariance:
         q = np.abs(c) ** 2
         total = self._counts[0] * q[:, 0]
         # a lag-L pair contributes C_L(i, j) and C_L(j, i): the second is stored at (j, -d)
-        reversed_ = np.zeros_like(q[:, 1:])
         n = q.shape[0]
-        for col, d in enumerate(self.shifts):
-            source = np.arange(n) + d
-            ok = (source >= 0) & (source < n)
-            reversed_[ok, :, col] = q[source[ok], 1:, self.shifts.size - 1 - col]
+        partner = np.arange(n)[:, None] + self.shifts[None, :]  # j = i + d
+        inside = (partner >= 0) & (partner < n)
+        flipped = q[
+            np.clip(partner, 0, n - 1), 1:, self.shifts.size - 1 - np.arange(self.shifts.size)
+        ]
+        reversed_ = np.where(inside[:, :, None], flipped, 0.0).transpose(0, 2, 1)
         table = total + np.tensordot(q[:, 1:] + reversed_, self._counts[1:], axes=([1], [0]))
         self._last = (theta, table)
         return table
