@@ -16,7 +16,7 @@ import statistics
 import time
 
 from ridepsd.grids import frequency_grid
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import PREDICTED_CHANNELS as CHANNELS
 from ridepsd.model.params import default_parameters
 from ridepsd.model.spectra import spectrum_by_name
 from ridepsd.solvers.coupled import coupled_system

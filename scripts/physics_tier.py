@@ -8,7 +8,9 @@ then estimates every other section. Prints JSON: the share of sections whose tru
 lies in the 95 % interval, the class accuracy, the fault flags, and with ``--fault`` the
 detection rate and the roughness shift; writes the route plot.
 
-    python scripts/physics_tier.py --out out/physics [--fault 0.5] [--sections 8]
+    python scripts/physics_tier.py --out out/physics [--sections 8]
+    python scripts/physics_tier.py --out out/physics_fault --fault 0.5 \
+        --calibration out/physics/summary.json
 """
 
 from __future__ import annotations
@@ -47,6 +49,11 @@ def main():
     parser.add_argument("--sections", type=int, default=8, help="sections per speed")
     parser.add_argument("--fault", type=float, default=1.0, help="secondary damping factor")
     parser.add_argument("--seed", type=int, default=11)
+    parser.add_argument(
+        "--calibration",
+        help="summary.json of a healthy run: use its gains (a fault run must not calibrate "
+        "on its own faulty vehicle)",
+    )
     args = parser.parse_args()
     params = monitor_parameters()
     speeds = [float(v) / 3.6 for v in args.speeds_kmh.split(",")]
@@ -77,9 +84,15 @@ def main():
     limits = dict(DEFAULT_BAND_LIMITS_HZ, wheel1_acc=(2.0, 400.0))
     base = EstimatorOptions(noise_psd=NOISE, band_limits_hz=limits)
     sections = section_spectra(record)
-    calibration = calibrate(sections[:1], truth.theta[0], gains, params, base)
+    if args.calibration:
+        stored = json.loads(Path(args.calibration).read_text())["calibration_db"]
+        calibration = {name: 10 ** (db / 10) for name, db in stored.items()}
+        estimated = sections
+    else:
+        calibration = calibrate(sections[:1], truth.theta[0], gains, params, base)
+        estimated = sections[1:]
     options = dataclasses.replace(base, calibration=calibration)
-    estimates = [estimate_section(s, gains, params, options) for s in sections[1:]]
+    estimates = [estimate_section(s, gains, params, options) for s in estimated]
     inside, right, shifts = [], [], []
     for e in estimates:
         true = truth.a_v[e.section.index]
@@ -103,7 +116,8 @@ def main():
         "route_km": len(route) * 0.2,
         "simulated_s": round(simulated, 1),
         "signal_s": round(record.n_samples / record.sample_rate_hz, 1),
-        "calibration_db": {k: round(10 * np.log10(v), 3) for k, v in calibration.items()},
+        "calibration_db": {k: float(10 * np.log10(v)) for k, v in calibration.items()},
+        "calibrated_on": args.calibration or "section 0 of this run",
         "inside_95": float(np.mean(inside)),
         "class_right": float(np.mean(right)),
         "fault_flags": float(np.mean([e.fault for e in estimates])),

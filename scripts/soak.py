@@ -139,7 +139,7 @@ def soak_bag(args) -> dict:
     live = _in_child("_child_live", str(bag), str(work / "live"), args.cache_dir, args.rate)
 
     def decoded(path):
-        from ridepsd.model.channels import CHANNELS
+        from ridepsd.model.channels import PREDICTED_CHANNELS as CHANNELS
 
         topics = {t for t in output_topics(CHANNELS) if "frequencies" not in t}
         with AnyReader([path], default_typestore=TYPESTORE) as reader:
@@ -172,7 +172,7 @@ def soak_node(args) -> dict:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64, UInt8
 
-    from ridepsd.model.channels import CHANNELS
+    from ridepsd.model.channels import PREDICTED_CHANNELS as CHANNELS
 
     env = dict(
         os.environ,

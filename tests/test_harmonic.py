@@ -6,7 +6,7 @@ import pytest
 import scipy.sparse.linalg
 
 from ridepsd.grids import frequency_grid
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import PREDICTED_CHANNELS
 from ridepsd.model.spectra import spectrum_by_name
 from ridepsd.model.track import chain_matrices, floquet_track, hermite_shape_functions
 from ridepsd.results import UnitSpectrumResponse
@@ -116,7 +116,7 @@ def test_period_matrix_solver_converges_to_the_harmonic_one_at_second_order(para
     reference = harmonic_pseudo_responses(
         harmonic_model(params, speed, harmonics=8, q_max=160), f, n_samples=4
     )
-    channels = list(CHANNELS)
+    channels = list(PREDICTED_CHANNELS)
     rows = [channels.index("wheel1_force"), channels.index("sleeper1_acc")]
     errors = []
     for steps in (64, 128, 256):
@@ -143,7 +143,7 @@ def test_standard_deviations_of_the_two_solvers_agree_within_0_1_percent(
     harmonic = UnitSpectrumResponse(
         speed,
         grid,
-        tuple(CHANNELS),
+        PREDICTED_CHANNELS,
         np.arange(17) * model.period_s / 16,
         np.abs(harmonic_pseudo_responses(model, grid)) ** 2,
     ).to_result(FRA6)
@@ -166,3 +166,34 @@ def test_standard_deviations_of_the_two_solvers_agree_within_0_1_percent(
             assert getattr(a.period_std, key) == pytest.approx(
                 getattr(b.period_std, key), rel=1e-3
             ), (name, key)
+
+
+def test_the_two_solvers_agree_on_the_body_above_the_pivots_and_the_rear_axle_boxes(params):
+    speed = 160 / 3.6
+    grid = frequency_grid(
+        0.5,
+        300.0,
+        300,
+        speed_mps=speed,
+        sleeper_spacing_m=0.545,
+        discontinuities_hz=FRA6.switch_frequencies_hz(speed),
+    )
+    names = ("body_front_acc", "body_rear_acc", "wheel2_acc", "wheel4_acc")
+    model = harmonic_model(params, speed)
+    harmonic = UnitSpectrumResponse(
+        speed,
+        grid,
+        names,
+        np.arange(17) * model.period_s / 16,
+        np.abs(harmonic_pseudo_responses(model, grid, names)) ** 2,
+    ).to_result(FRA6)
+    period = unit_spectrum_response(
+        moving_period_matrices(params, speed, 300.0, channels=names), grid
+    ).to_result(FRA6)
+    for name in names:
+        # the same 0.1 % as the other vehicle channels: Newmark's dt² error at 300 Hz
+        assert harmonic.channels[name].std == pytest.approx(period.channels[name].std, rel=1e-3)
+    # the body above the leading pivot is not the body's centre: pitch adds to it
+    assert harmonic.channels["body_front_acc"].std != pytest.approx(
+        harmonic.channels["body_rear_acc"].std, rel=1e-3
+    )

@@ -44,7 +44,7 @@ from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ridepsd.errors import NotPreparedError, route_warnings
 from ridepsd.indicators.ride import COMFORT_TOPICS, IndicatorSettings
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import CHANNELS, PREDICTED_CHANNELS
 from ridepsd.model.params import load_parameters, monitor_parameters
 from ridepsd.model.spectra import check_spectrum_family, spectrum_for_class
 from ridepsd.online.monitor import Monitor, MonitorSettings
@@ -229,7 +229,7 @@ class RideMonitorNode(Node):
             f_max_hz=self.get_parameter("f_max_hz").value,
             n_log=self.get_parameter("n_frequencies").value,
             channels=(
-                tuple(c.strip() for c in channels.split(",")) if channels else tuple(CHANNELS)
+                tuple(c.strip() for c in channels.split(",")) if channels else PREDICTED_CHANNELS
             ),
         )
         cache = self.get_parameter("cache_dir").value or None

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CHANNELS", "KINDS", "MEASURABLE_CHANNELS", "Channel", "channel"]
+__all__ = ["CHANNELS", "KINDS", "MEASURABLE_CHANNELS", "PREDICTED_CHANNELS", "Channel", "channel"]
 
 
 KINDS = ("vehicle", "contact_force", "rail", "sleeper", "ballast")
@@ -71,8 +71,18 @@ CHANNELS: dict[str, Channel] = {
             "vertical acceleration of the ballast under wheel 1",
             kind="ballast",
         ),
+        Channel("body_front_acc", "m/s^2", "car-body vertical acceleration above bogie 1's pivot"),
+        Channel("body_rear_acc", "m/s^2", "car-body vertical acceleration above bogie 2's pivot"),
+        *(
+            Channel(f"wheel{i}_acc", "m/s^2", f"wheelset {i} (axle box) vertical acceleration")
+            for i in (2, 3, 4)
+        ),
     )
 }
+
+# What the predictor, the node and the solvers compute unless told otherwise: the
+# paper's outputs (the first twelve channels).
+PREDICTED_CHANNELS = tuple(CHANNELS)[:12]
 
 
 def channel(name: str) -> Channel:
@@ -84,5 +94,15 @@ def channel(name: str) -> Channel:
 
 
 # The channels an on-board monitor measures with accelerometers: car body (above its
-# centre), bogie frames, leading axle box (vertical accelerations, m/s²).
-MEASURABLE_CHANNELS = ("body_acc", "bogie1_acc", "bogie2_acc", "wheel1_acc")
+# centre and above the bogie pivots), bogie frames, axle boxes (vertical, m/s²).
+MEASURABLE_CHANNELS = (
+    "body_acc",
+    "body_front_acc",
+    "body_rear_acc",
+    "bogie1_acc",
+    "bogie2_acc",
+    "wheel1_acc",
+    "wheel2_acc",
+    "wheel3_acc",
+    "wheel4_acc",
+)

@@ -23,7 +23,6 @@ import numpy as np
 from ridepsd.model.params import VehicleParameters
 
 __all__ = [
-    "ACCELERATION_CHANNEL_DOFS",
     "BODY_BOUNCE",
     "BODY_PITCH",
     "BOGIE_BOUNCE",
@@ -31,6 +30,7 @@ __all__ = [
     "N_VEHICLE_DOF",
     "WHEEL_DOFS",
     "VehicleMatrices",
+    "vehicle_channel_weights",
     "vehicle_matrices",
 ]
 
@@ -39,14 +39,29 @@ BODY_BOUNCE, BODY_PITCH = 0, 1
 BOGIE_BOUNCE = (2, 4)
 BOGIE_PITCH = (3, 5)
 WHEEL_DOFS = (6, 7, 8, 9)
+
+
 # vehicle acceleration channels (see ridepsd.model.channels) and the dof each one reads
-ACCELERATION_CHANNEL_DOFS = {
-    "body_acc": BODY_BOUNCE,
-    "body_pitch_acc": BODY_PITCH,
-    "bogie1_acc": BOGIE_BOUNCE[0],
-    "bogie2_acc": BOGIE_BOUNCE[1],
-    "wheel1_acc": WHEEL_DOFS[0],
-}
+def vehicle_channel_weights(name: str, vehicle) -> np.ndarray:
+    """w (10,) with channel ``name`` = w . (vehicle dof accelerations): a dof, or the car
+    body at a bogie pivot, z + x phi with x = +-l_c (``vehicle``: VehicleParameters)."""
+    weights = np.zeros(N_VEHICLE_DOF)
+    l_c = 0.5 * vehicle.bogie_spacing_m
+    single = {
+        "body_acc": BODY_BOUNCE,
+        "body_pitch_acc": BODY_PITCH,
+        "bogie1_acc": BOGIE_BOUNCE[0],
+        "bogie2_acc": BOGIE_BOUNCE[1],
+        **{f"wheel{i + 1}_acc": WHEEL_DOFS[i] for i in range(4)},
+    }
+    if name in single:
+        weights[single[name]] = 1.0
+    elif name in ("body_front_acc", "body_rear_acc"):
+        weights[BODY_BOUNCE] = 1.0
+        weights[BODY_PITCH] = l_c if name == "body_front_acc" else -l_c
+    else:
+        raise ValueError(f"{name!r} is not a vehicle acceleration channel")
+    return weights
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ import numpy as np
 from ridepsd.errors import CacheWarning, NotPreparedError, UndampedRailWarning
 from ridepsd.grids import P2_BAND_HZ, P2_BAND_STEP_HZ, band_weights, frequency_grid
 from ridepsd.indicators.ride import IndicatorSettings, IndicatorWeights, ride_indicators
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import CHANNELS, PREDICTED_CHANNELS
 from ridepsd.model.params import ModelParameters, monitor_parameters
 from ridepsd.model.spectra import TrackSpectrum, spectrum_by_name
 from ridepsd.online.cache import ResponseCache, cache_key, default_cache_dir
@@ -129,7 +129,7 @@ class PredictorConfig:
     steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE
     harmonics: int = 4
     n_samples: int = DEFAULT_SAMPLES
-    channels: tuple[str, ...] = tuple(CHANNELS)
+    channels: tuple[str, ...] = PREDICTED_CHANNELS
 
     def __post_init__(self):
         speeds = np.asarray(self.speeds_kmh, dtype=float)

@@ -43,9 +43,9 @@ from ridepsd.model.geometry import wheel_positions
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.track import PAPER_RING_CELLS, RealRingBasis, real_ring_basis
 from ridepsd.model.vehicle import (
-    ACCELERATION_CHANNEL_DOFS,
     N_VEHICLE_DOF,
     WHEEL_DOFS,
+    vehicle_channel_weights,
     vehicle_matrices,
 )
 
@@ -122,6 +122,8 @@ class CoupledSystem:
     wheel_lags_s : ndarray, (4,)
         Irregularity time lags t_i of eq. 13, s.
     ring_layout : str
+    vehicle_parameters : VehicleParameters
+        (for the channels at a position on the car body)
     """
 
     speed_mps: float
@@ -140,6 +142,7 @@ class CoupledSystem:
     wheel_positions_cells: tuple
     wheel_lags_s: np.ndarray
     ring_layout: str
+    vehicle_parameters: object
 
     @property
     def n_dof(self) -> int:
@@ -208,7 +211,7 @@ class CoupledSystem:
         rho = np.zeros(self.n_dof)
         kind = channel(name).kind
         if kind == "vehicle":
-            rho[ACCELERATION_CHANNEL_DOFS[name]] = 1.0
+            rho[:N_VEHICLE_DOF] = vehicle_channel_weights(name, self.vehicle_parameters)
             return rho
         tau = k / self.steps
         for r in self.observed_rings[0]:
@@ -304,4 +307,5 @@ def coupled_system(
         wheel_positions_cells=positions,
         wheel_lags_s=wheels.time_lags_s(speed_mps),
         ring_layout=ring_layout,
+        vehicle_parameters=params.vehicle,
     )

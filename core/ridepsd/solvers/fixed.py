@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ridepsd.grids import integrate_psd, spectrum_grid
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import CHANNELS, PREDICTED_CHANNELS
 from ridepsd.model.geometry import wheel_positions
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.spectra import TrackSpectrum
@@ -31,13 +31,7 @@ from ridepsd.model.track import (
     floquet_track,
     hermite_shape_functions,
 )
-from ridepsd.model.vehicle import (
-    BODY_BOUNCE,
-    BODY_PITCH,
-    BOGIE_BOUNCE,
-    WHEEL_DOFS,
-    vehicle_matrices,
-)
+from ridepsd.model.vehicle import WHEEL_DOFS, vehicle_channel_weights, vehicle_matrices
 from ridepsd.results import ChannelSpectrum, SpectralResult
 
 __all__ = ["fixed_transfer_functions", "predict_fixed"]
@@ -114,11 +108,11 @@ def fixed_transfer_functions(
     rail1 = track_displacement[:, :4] @ hermite_shape_functions(wheels.zeta[0], spacing)
     acc = -(w**2)
     out = {
-        "body_acc": vehicle_acc[:, BODY_BOUNCE],
-        "body_pitch_acc": vehicle_acc[:, BODY_PITCH],
-        "bogie1_acc": vehicle_acc[:, BOGIE_BOUNCE[0]],
-        "bogie2_acc": vehicle_acc[:, BOGIE_BOUNCE[1]],
-        "wheel1_acc": vehicle_acc[:, WHEEL_DOFS[0]],
+        name: vehicle_acc @ vehicle_channel_weights(name, params.vehicle)
+        for name, spec in CHANNELS.items()
+        if spec.kind == "vehicle"
+    }
+    out |= {
         "rail1_acc": acc * rail1,
         "sleeper1_acc": acc * track_displacement[:, SLEEPER_DOF],
         "ballast1_acc": acc * track_displacement[:, BALLAST_DOF],
@@ -171,7 +165,7 @@ def predict_fixed(
         frequencies_hz = spectrum_grid(speed_mps, params.track.sleeper_spacing_m, spectrum)
     frequencies_hz = np.asarray(frequencies_hz, dtype=float)
     transfer = fixed_transfer_functions(params, speed_mps, frequencies_hz, m=m)
-    names = channels if channels is not None else list(CHANNELS)
+    names = channels if channels is not None else list(PREDICTED_CHANNELS)
     input_psd = spectrum.temporal_psd_per_hz(frequencies_hz, speed_mps)
     spectra = {}
     for name in names:

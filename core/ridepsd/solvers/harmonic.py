@@ -55,7 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ridepsd.model.channels import CHANNELS, channel
+from ridepsd.model.channels import PREDICTED_CHANNELS, channel
 from ridepsd.model.geometry import wheel_positions
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.track import (
@@ -64,11 +64,7 @@ from ridepsd.model.track import (
     floquet_constraint,
     hermite_shape_functions,
 )
-from ridepsd.model.vehicle import (
-    ACCELERATION_CHANNEL_DOFS,
-    WHEEL_DOFS,
-    vehicle_matrices,
-)
+from ridepsd.model.vehicle import WHEEL_DOFS, vehicle_channel_weights, vehicle_matrices
 from ridepsd.results import UnitSpectrumResponse
 
 __all__ = [
@@ -132,6 +128,8 @@ class HarmonicModel:
     residues : ndarray, (n_r, 8, 4, 2) complex
         Their residues: R_j(w)[:, (w_a, theta_a)] = sum_p residues_p / (i w - pole_p).
     vehicle : VehicleMatrices
+    vehicle_parameters : VehicleParameters
+        (for the channels at a position on the car body)
     contact_stiffness_n_per_m : float
     wheel_lags_s : ndarray, (4,)
     positions : ndarray, (4,)
@@ -153,6 +151,7 @@ class HarmonicModel:
     poles: np.ndarray
     residues: np.ndarray
     vehicle: object
+    vehicle_parameters: object
     contact_stiffness_n_per_m: float
     wheel_lags_s: np.ndarray
 
@@ -217,6 +216,7 @@ def harmonic_model(
         poles=poles[j],
         residues=residues[j],
         vehicle=vehicle,
+        vehicle_parameters=params.vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
         wheel_lags_s=wheels.time_lags_s(speed_mps),
     )
@@ -269,7 +269,7 @@ def _cell_receptance(model: HarmonicModel, w_shifted: np.ndarray) -> np.ndarray:
 def harmonic_pseudo_responses(
     model: HarmonicModel,
     frequencies_hz: np.ndarray,
-    channels: tuple[str, ...] = tuple(CHANNELS),
+    channels: tuple[str, ...] = PREDICTED_CHANNELS,
     n_samples: int = 16,
     chunk: int = 256,
 ) -> np.ndarray:
@@ -290,7 +290,7 @@ def harmonic_pseudo_responses(
 def harmonic_unit_spectrum_response(
     model: HarmonicModel,
     frequencies_hz: np.ndarray,
-    channels: tuple[str, ...] = tuple(CHANNELS),
+    channels: tuple[str, ...] = PREDICTED_CHANNELS,
     n_samples: int = 16,
 ) -> UnitSpectrumResponse:
     """Unit-spectrum responses (same object as the period-matrix solver's)."""
@@ -440,9 +440,8 @@ def _responses(model, w, channels, n_samples):
     for row, name in enumerate(channels):
         spec = channel(name)
         if spec.kind == "vehicle":
-            values = np.einsum(
-                "fh,fkh->fk", vehicle_acc[:, :, ACCELERATION_CHANNEL_DOFS[name]], harmonic_phase
-            )
+            weights = vehicle_channel_weights(name, model.vehicle_parameters)
+            values = np.einsum("fh,fkh->fk", vehicle_acc @ weights, harmonic_phase)
         elif spec.kind == "contact_force":
             values = np.einsum("fh,fkh->fk", forces[:, spec.wheel, :], harmonic_phase)
         elif spec.kind == "rail":

@@ -29,15 +29,15 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from ridepsd.model.channels import CHANNELS, channel
+from ridepsd.model.channels import PREDICTED_CHANNELS, channel
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.profiles import profile_sample
 from ridepsd.model.spectra import TrackSpectrum
 from ridepsd.model.track import cell_matrices, hermite_shape_functions
 from ridepsd.model.vehicle import (
-    ACCELERATION_CHANNEL_DOFS,
     N_VEHICLE_DOF,
     WHEEL_DOFS,
+    vehicle_channel_weights,
     vehicle_matrices,
 )
 
@@ -178,7 +178,7 @@ def monte_carlo_samples(
     band_hz: tuple[float, float],
     seed: int,
     sample_indices: list[int],
-    channels: tuple[str, ...] = tuple(CHANNELS),
+    channels: tuple[str, ...] = PREDICTED_CHANNELS,
     progress=None,
 ) -> MonteCarloRun:
     """Integrate the samples ``sample_indices`` of the seed's sequence together.
@@ -254,6 +254,11 @@ def monte_carlo_samples(
             )
         return w, inv
 
+    outputs = {
+        name: vehicle_channel_weights(name, params.vehicle)
+        for name in channels
+        if channel(name).kind == "vehicle"
+    }
     u = np.zeros((n, n_samples))
     velocity = np.zeros_like(u)
     acceleration = np.zeros_like(u)
@@ -276,7 +281,7 @@ def monte_carlo_samples(
         u, acceleration = u_next, acc_next
         if step >= window_start and step < run.n_steps:
             forces = k_h * (w.T @ u + r)
-            values = _channel_values(channels, acceleration, forces, vectors, n_t)
+            values = _channel_values(channels, acceleration, forces, vectors, n_t, outputs)
             phase = (step - window_start) % s
             window_ms += values**2
             phase_ms[:, :, phase] += values**2
@@ -291,14 +296,15 @@ def monte_carlo_samples(
     )
 
 
-def _channel_values(channels, acceleration, forces, vectors, n_t) -> np.ndarray:
-    """Channel values (n_channels, n_samples) at one step."""
+def _channel_values(channels, acceleration, forces, vectors, n_t, outputs) -> np.ndarray:
+    """Channel values (n_channels, n_samples) at one step (``outputs``: the vehicle
+    channels' dof weights, :func:`ridepsd.model.vehicle.vehicle_channel_weights`)."""
     dofs1, weights1, cell1, _ = vectors[0]
     out = np.empty((len(channels), acceleration.shape[1]))
     for row, name in enumerate(channels):
         spec = channel(name)
         if spec.kind == "vehicle":
-            out[row] = acceleration[n_t + ACCELERATION_CHANNEL_DOFS[name]]
+            out[row] = outputs[name] @ acceleration[n_t : n_t + N_VEHICLE_DOF]
         elif spec.kind == "contact_force":
             out[row] = forces[spec.wheel]
         elif spec.kind == "rail":

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ridepsd.grids import spectrum_grid
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import PREDICTED_CHANNELS
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.spectra import TrackSpectrum
 from ridepsd.model.track import PAPER_RING_CELLS
@@ -122,7 +122,7 @@ def moving_unit_response(
     input PSD at K + 1 instants of the sleeper period.
     """
     options = options or MovingOptions()
-    names = tuple(channels) if channels is not None else tuple(CHANNELS)
+    names = tuple(channels) if channels is not None else PREDICTED_CHANNELS
     settings = options.settings()
     if options.solver == "harmonic":
         model = harmonic_model(params, speed_mps, m=options.m, harmonics=options.harmonics_used)
@@ -167,7 +167,7 @@ def predict_moving(
     options : MovingOptions, optional
         How to solve; or give its fields as keywords (``solver="harmonic"``, ``m=40``).
     channels : tuple of str, optional
-        Default: every channel of :data:`ridepsd.model.channels.CHANNELS`.
+        Default: :data:`ridepsd.model.channels.PREDICTED_CHANNELS` (the paper's outputs).
 
     Returns
     -------

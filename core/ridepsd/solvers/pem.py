@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ridepsd.model.channels import CHANNELS
+from ridepsd.model.channels import PREDICTED_CHANNELS
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.track import PAPER_RING_CELLS
 from ridepsd.results import UnitSpectrumResponse
@@ -124,6 +124,6 @@ def moving_period_matrices(
         steps = steps_per_period(
             speed_mps, params.track.sleeper_spacing_m, f_max_hz, steps_per_cycle, n_samples
         )
-    names = tuple(channels) if channels is not None else tuple(CHANNELS)
+    names = tuple(channels) if channels is not None else PREDICTED_CHANNELS
     system = coupled_system(params, speed_mps, steps, m=m, ring_layout=ring_layout)
     return period_matrices(system, names, n_samples=n_samples)

@@ -28,9 +28,9 @@ from ridepsd.model.channels import channel
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.track import hermite_shape_functions
 from ridepsd.model.vehicle import (
-    ACCELERATION_CHANNEL_DOFS,
     N_VEHICLE_DOF,
     WHEEL_DOFS,
+    vehicle_channel_weights,
     vehicle_matrices,
 )
 from ridepsd.solvers.montecarlo import TrackRun, _track_matrices
@@ -152,6 +152,11 @@ def simulate_route(
                 source[to] = frm
     moved = source >= 0
 
+    outputs = {
+        name: vehicle_channel_weights(name, params.vehicle)
+        for name in channels
+        if channel(name).kind == "vehicle"
+    }
     u = np.zeros(n)
     velocity = np.zeros(n)
     acceleration = np.zeros(n)
@@ -198,7 +203,7 @@ def simulate_route(
         for row, name in enumerate(channels):
             spec = channel(name)
             if spec.kind == "vehicle":
-                out[row, step] = acceleration[n_t + ACCELERATION_CHANNEL_DOFS[name]]
+                out[row, step] = outputs[name] @ acceleration[n_t : n_t + N_VEHICLE_DOF]
             elif spec.kind == "contact_force":
                 out[row, step] = forces[spec.wheel]
             elif spec.kind == "rail":
