@@ -33,7 +33,7 @@ from ridepsd.estimation.roughness import (
     estimate_section,
 )
 from ridepsd.estimation.route import RouteEstimate, Truth
-from ridepsd.estimation.spectra import section_spectra
+from ridepsd.estimation.spectra import SectionOptions, section_spectra
 from ridepsd.estimation.synthesis import RouteSection
 from ridepsd.progress import ProgressBar
 
@@ -47,6 +47,7 @@ def main():
     parser.add_argument("--out", default="out/physics")
     parser.add_argument("--speeds-kmh", default="80,160,250")
     parser.add_argument("--sections", type=int, default=8, help="sections per speed")
+    parser.add_argument("--section-length-m", type=float, default=200.0)
     parser.add_argument("--fault", type=float, default=1.0, help="secondary damping factor")
     parser.add_argument("--seed", type=int, default=11)
     parser.add_argument(
@@ -73,6 +74,7 @@ def main():
         record, truth = simulate_measured_route(
             params,
             route,
+            section_length_m=args.section_length_m,
             noise_psd=NOISE,
             vehicle=vehicle,
             seed=args.seed,
@@ -83,7 +85,7 @@ def main():
     # the simulator's Newmark rule is accurate to ~1 % in frequency up to ~400 Hz
     limits = dict(DEFAULT_BAND_LIMITS_HZ, wheel1_acc=(2.0, 400.0))
     base = EstimatorOptions(noise_psd=NOISE, band_limits_hz=limits)
-    sections = section_spectra(record)
+    sections = section_spectra(record, SectionOptions(section_length_m=args.section_length_m))
     if args.calibration:
         stored = json.loads(Path(args.calibration).read_text())["calibration_db"]
         calibration = {name: 10 ** (db / 10) for name, db in stored.items()}
@@ -113,7 +115,8 @@ def main():
     route_estimate.plot(out / "roughness.png", truth=known)
     summary = {
         "sections_estimated": len(estimates),
-        "route_km": len(route) * 0.2,
+        "route_km": len(route) * args.section_length_m / 1e3,
+        "section_length_m": args.section_length_m,
         "simulated_s": round(simulated, 1),
         "signal_s": round(record.n_samples / record.sample_rate_hz, 1),
         "calibration_db": {k: float(10 * np.log10(v)) for k, v in calibration.items()},
