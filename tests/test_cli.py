@@ -193,9 +193,28 @@ def test_help_lists_the_bag_command_of_the_ros_package(capsys):
 def test_json_written_before_the_layered_package_reads_the_same_today(tmp_path):
     # tests/data/predict_moving_0.1.0.json was written by the flat-package code (same
     # command); files written then must read the same way now: same keys, same numbers
+    # (to rounding)
     old = json.loads((DATA / "predict_moving_0.1.0.json").read_text())
     path = tmp_path / "now.json"
     args = "predict --model moving --solver harmonic --speed-kmh 100 --n-freq 40 --f-max 20"
     assert main([*args.split(), "--json", str(path)]) == 0
     now = json.loads(path.read_text())
-    assert now == old  # bit-identical, key for key
+    _assert_same_document(now, old)
+
+
+def _assert_same_document(now, old, where="document"):
+    """Same keys and strings everywhere; numbers equal to 1e-12 relative (the harmonic
+    solver's factored kernel sums the same terms in another order: rounding only)."""
+    assert type(now) is type(old) or {type(now), type(old)} <= {int, float}, where
+    if isinstance(old, dict):
+        assert now.keys() == old.keys(), where
+        for key in old:
+            _assert_same_document(now[key], old[key], f"{where}.{key}")
+    elif isinstance(old, list):
+        assert len(now) == len(old), where
+        for i, (a, b) in enumerate(zip(now, old, strict=True)):
+            _assert_same_document(a, b, f"{where}[{i}]")
+    elif isinstance(old, float):
+        assert now == pytest.approx(old, rel=1e-12, abs=0.0), where
+    else:
+        assert now == old, where
