@@ -86,19 +86,19 @@ def period_channel_spectra(
     weights = np.ones(variance.shape[0])
     weights[[0, -1]] = 0.5
     weights /= weights.sum()
+    # every channel at once (one pass per statistic), then plain floats
+    stats = np.sqrt(
+        np.stack([variance[0], weights @ variance, variance.min(axis=0), variance.max(axis=0)])
+    ).T.tolist()
     out = {}
     for c, name in enumerate(channels):
-        var = variance[:, c]
+        t0, mean, low, high = stats[c]
         out[name] = ChannelSpectrum(
             name=name,
             unit=channel(name).unit,
             psd_per_hz=psd_t0[c],
-            std=float(np.sqrt(var[0])),
-            period_std=PeriodStd(
-                mean=float(np.sqrt(weights @ var)),
-                min=float(np.sqrt(var.min())),
-                max=float(np.sqrt(var.max())),
-            ),
+            std=t0,
+            period_std=PeriodStd(mean=mean, min=low, max=high),
         )
     return out
 

@@ -520,7 +520,7 @@ class Predictor:
 def _lagrange_weights(speeds: np.ndarray, speed: float) -> list[tuple[int, float]]:
     """Cubic Lagrange weights over the 4 grid speeds around ``speed`` (fewer near the
     ends of the grid; a single weight 1 at a grid speed)."""
-    hit = np.flatnonzero(np.isclose(speeds, speed, rtol=1e-12, atol=0.0))
+    hit = np.flatnonzero(np.abs(speeds - speed) <= 1e-12 * abs(speed))  # isclose, cheaper
     if hit.size:
         return [(int(hit[0]), 1.0)]
     upper = int(np.searchsorted(speeds, speed))
