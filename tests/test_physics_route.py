@@ -44,7 +44,7 @@ def test_moving_window_run_equals_the_fixed_track_run():
     irregularity = np.stack([sample.evaluate(o)[: run.n_steps + 1] for o in offsets], axis=1)
     travel = dx * np.arange(run.n_steps + 1)
     irregularity *= (np.sin(0.5 * np.pi * np.clip(travel / run.ramp_m, 0, 1)) ** 2)[:, None]
-    window = route_window(params, shift_m=5.0)  # 120 m of travel: 12 shifts
+    window = route_window(params, shift_m=5.0)  # 120 m of travel: 22 shifts
     out = simulate_route(params, travel, irregularity, dt, CHANNELS, window=window)
     start = run.warmup_periods * steps
     mean_square = (out[:, start : run.n_steps] ** 2).mean(axis=1)
