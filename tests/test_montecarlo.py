@@ -12,7 +12,14 @@ SPEED = 100 / 3.6
 FRA6 = spectrum_by_name("fra6")
 BAND = (0.5, 200.0)  # reduced band: s = 80 steps per period instead of 800
 STEPS = 80
-CHANNELS = ("body_acc", "bogie1_acc", "wheel1_force", "sleeper1_acc")
+CHANNELS = (
+    "body_acc",
+    "body_front_acc",
+    "bogie1_acc",
+    "wheel3_acc",
+    "wheel1_force",
+    "sleeper1_acc",
+)
 N_SAMPLES = 32
 
 
