@@ -42,20 +42,17 @@ class RecordChecks:
         Consecutive samples at a channel's largest magnitude that mark saturation.
     stall_samples : int
         Consecutive identical samples that mark a stalled sensor.
-    gap_factor : float
-        A stamp step beyond ``gap_factor`` sample periods is a gap.
+
+    Gaps are the sample slots no stamp falls in (stamps rounded to the sample grid).
     """
 
     full_scale: dict = field(default_factory=dict)
     saturation_run: int = 3
     stall_samples: int = 16
-    gap_factor: float = 1.5
 
     def __post_init__(self):
         if self.saturation_run < 2 or self.stall_samples < 2:
             raise ValueError("saturation_run and stall_samples must be >= 2")
-        if not self.gap_factor > 1.0:
-            raise ValueError(f"gap_factor = {self.gap_factor!r}: need > 1")
 
 
 @dataclass(frozen=True)
