@@ -41,7 +41,14 @@ from ridepsd.model.vehicle import (
     vehicle_matrices,
 )
 
-__all__ = ["MonteCarloRun", "TrackRun", "monte_carlo_samples", "track_run"]
+__all__ = [
+    "Contact",
+    "ContactNewmark",
+    "MonteCarloRun",
+    "TrackRun",
+    "monte_carlo_samples",
+    "track_run",
+]
 
 
 @dataclass(frozen=True)
@@ -192,26 +199,9 @@ def monte_carlo_samples(
     v = run.speed_mps
     spacing = params.track.sleeper_spacing_m
     dt = spacing / (v * run.steps_per_period)
-    k_h = params.contact_stiffness_n_per_m
     n_samples = len(sample_indices)
 
-    mass_t, damping_t, stiffness_t = _track_matrices(params, run)
-    vehicle = vehicle_matrices(params.vehicle)
-    n_t = mass_t.shape[0]
-    n = n_t + N_VEHICLE_DOF
-    mass = scipy.sparse.block_diag([mass_t, vehicle.mass], format="csr")
-    damping = scipy.sparse.block_diag([damping_t, vehicle.damping], format="csr")
-    stiffness = scipy.sparse.block_diag([stiffness_t, vehicle.stiffness], format="csr")
-    a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
-    lu = scipy.sparse.linalg.splu((stiffness + a0 * mass + a1 * damping).tocsc())
-    # A0^-1 columns of every rail (w, theta) dof and of the wheel dofs
-    rail_dofs = np.concatenate([[4 * k, 4 * k + 1] for k in range(run.n_cells + 1)])
-    wheel_dofs = n_t + np.array(WHEEL_DOFS)
-    contact_dofs = np.concatenate([rail_dofs, wheel_dofs])
-    unit = np.zeros((n, contact_dofs.size))
-    unit[contact_dofs, np.arange(contact_dofs.size)] = 1.0
-    inverse_columns = lu.solve(unit)
-    column_of = {int(d): i for i, d in enumerate(contact_dofs)}
+    system = ContactNewmark(params, run, dt, tuple(channels))
 
     # Irregularity under each wheel at every step: exact samples at x = x_i(0) + n v dt
     offsets = -np.asarray(params.vehicle.wheel_offsets_m)
@@ -229,37 +219,7 @@ def monte_carlo_samples(
     ramp = np.sin(0.5 * np.pi * np.clip(travel / run.ramp_m, 0.0, 1.0)) ** 2
     irregularity *= ramp[:, None, None]
 
-    def contact(step: int):
-        """Contact vectors a_i (rows: dof indices, weights) of the 4 wheels at a step."""
-        vectors = []
-        for i in range(4):
-            x_cells = run.wheel1_start_cell + (offsets[i] + travel[step]) / spacing
-            cell = int(np.floor(x_cells + 1e-9))
-            zeta = min(max(x_cells - cell, 0.0), 1.0)
-            dofs = [4 * cell, 4 * cell + 1, 4 * cell + 4, 4 * cell + 5]
-            weights = hermite_shape_functions(zeta, spacing)
-            vectors.append((dofs, weights, cell, zeta))
-        return vectors
-
-    def dense_contact(vectors):
-        """(n, 4) contact matrix W (rail part N(zeta), wheel part -1) and A0^-1 W."""
-        w = np.zeros((n, 4))
-        inv = np.zeros((n, 4))
-        for i, (dofs, weights, _, _) in enumerate(vectors):
-            w[dofs, i] = weights
-            w[wheel_dofs[i], i] = -1.0
-            cols = [column_of[d] for d in dofs]
-            inv[:, i] = (
-                inverse_columns[:, cols] @ weights - inverse_columns[:, column_of[wheel_dofs[i]]]
-            )
-        return w, inv
-
-    outputs = {
-        name: vehicle_channel_weights(name, params.vehicle)
-        for name in channels
-        if channel(name).kind == "vehicle"
-    }
-    u = np.zeros((n, n_samples))
+    u = np.zeros((system.n, n_samples))
     velocity = np.zeros_like(u)
     acceleration = np.zeros_like(u)
     window_start = run.warmup_periods * run.steps_per_period
@@ -267,21 +227,11 @@ def monte_carlo_samples(
     window_ms = np.zeros((len(channels), n_samples))
     phase_ms = np.zeros((len(channels), n_samples, s))
     for step in range(1, run.n_steps + 1):
-        vectors = contact(step)
-        w, w_inv = dense_contact(vectors)
+        contact = system.contact(run.wheel1_start_cell + travel[step] / spacing)
         r = irregularity[step]
-        # energy k_h/2 (a.u + r)^2: stiffness k_h a a^T, load -k_h a r
-        load = -k_h * (w @ r)
-        rhs = load + mass @ (a0 * u + a2 * velocity + acceleration) + damping @ (a1 * u + velocity)
-        x = lu.solve(rhs)
-        small = np.eye(4) / k_h + w.T @ w_inv
-        u_next = x - w_inv @ np.linalg.solve(small, w.T @ x)
-        acc_next = a0 * (u_next - u) - a2 * velocity - acceleration
-        velocity = velocity + 0.5 * dt * (acceleration + acc_next)
-        u, acceleration = u_next, acc_next
+        u, velocity, acceleration = system.step(contact, r, u, velocity, acceleration)
         if step >= window_start and step < run.n_steps:
-            forces = k_h * (w.T @ u + r)
-            values = _channel_values(channels, acceleration, forces, vectors, n_t, outputs)
+            values = system.channel_values(contact, r, u, acceleration)
             phase = (step - window_start) % s
             window_ms += values**2
             phase_ms[:, :, phase] += values**2
@@ -296,21 +246,115 @@ def monte_carlo_samples(
     )
 
 
-def _channel_values(channels, acceleration, forces, vectors, n_t, outputs) -> np.ndarray:
-    """Channel values (n_channels, n_samples) at one step (``outputs``: the vehicle
-    channels' dof weights, :func:`ridepsd.model.vehicle.vehicle_channel_weights`)."""
-    dofs1, weights1, cell1, _ = vectors[0]
-    out = np.empty((len(channels), acceleration.shape[1]))
-    for row, name in enumerate(channels):
-        spec = channel(name)
-        if spec.kind == "vehicle":
-            out[row] = outputs[name] @ acceleration[n_t : n_t + N_VEHICLE_DOF]
-        elif spec.kind == "contact_force":
-            out[row] = forces[spec.wheel]
-        elif spec.kind == "rail":
-            out[row] = weights1 @ acceleration[dofs1]
-        elif spec.kind == "sleeper":
-            out[row] = acceleration[4 * cell1 + 2]
-        else:  # ballast
-            out[row] = acceleration[4 * cell1 + 3]
-    return out
+@dataclass(frozen=True)
+class Contact:
+    """The four contacts at one step: per wheel (rail dofs, shape weights, cell), the
+    contact matrix W (n, 4) (rail part N(zeta), wheel part -1) and A0^-1 W."""
+
+    wheels: tuple
+    w: np.ndarray
+    w_inv: np.ndarray
+
+
+class ContactNewmark:
+    """One time step of the vehicle on the open chain with four moving contact springs:
+    Newmark's average-acceleration rule, one sparse LU of the constant A0 = K + a0 M + a1 C,
+    and a rank-4 Woodbury solve for the contact springs (the module docstring). Shared by
+    :func:`monte_carlo_samples` and :func:`ridepsd.solvers.route_simulation.simulate_route`.
+    States are (n,) or (n, samples).
+
+    Parameters
+    ----------
+    params : ModelParameters
+    run : TrackRun
+        The chain (its ``n_cells`` and ``absorber_cells``).
+    dt : float
+        Time step, s.
+    channels : tuple of str
+    """
+
+    def __init__(self, params: ModelParameters, run: TrackRun, dt: float, channels: tuple):
+        mass_t, damping_t, stiffness_t = _track_matrices(params, run)
+        vehicle = vehicle_matrices(params.vehicle)
+        self.n_t = mass_t.shape[0]
+        self.n = self.n_t + N_VEHICLE_DOF
+        self.mass = scipy.sparse.block_diag([mass_t, vehicle.mass], format="csr")
+        self.damping = scipy.sparse.block_diag([damping_t, vehicle.damping], format="csr")
+        stiffness = scipy.sparse.block_diag([stiffness_t, vehicle.stiffness], format="csr")
+        self.dt = float(dt)
+        self.a0, self.a1, self.a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
+        a0_matrix = stiffness + self.a0 * self.mass + self.a1 * self.damping
+        self.lu = scipy.sparse.linalg.splu(a0_matrix.tocsc())
+        # A0^-1 columns of every rail (w, theta) dof and of the wheel dofs
+        rail_dofs = np.concatenate([[4 * k, 4 * k + 1] for k in range(run.n_cells + 1)])
+        self.wheel_dofs = self.n_t + np.array(WHEEL_DOFS)
+        contact_dofs = np.concatenate([rail_dofs, self.wheel_dofs])
+        unit = np.zeros((self.n, contact_dofs.size))
+        unit[contact_dofs, np.arange(contact_dofs.size)] = 1.0
+        self.inverse_columns = self.lu.solve(unit)
+        self.column_of = {int(d): i for i, d in enumerate(contact_dofs)}
+        self.k_h = params.contact_stiffness_n_per_m
+        self.spacing = params.track.sleeper_spacing_m
+        self.offsets_cells = -np.asarray(params.vehicle.wheel_offsets_m) / self.spacing
+        self.channels = channels
+        self.outputs = {
+            name: vehicle_channel_weights(name, params.vehicle)
+            for name in channels
+            if channel(name).kind == "vehicle"
+        }
+
+    def contact(self, wheel1_cells: float) -> Contact:
+        """The contacts with wheel 1 at ``wheel1_cells`` (position in cells on the chain)."""
+        wheels = []
+        w = np.zeros((self.n, 4))
+        w_inv = np.zeros((self.n, 4))
+        for i in range(4):
+            x_cells = wheel1_cells + self.offsets_cells[i]
+            cell = int(np.floor(x_cells + 1e-9))
+            zeta = min(max(x_cells - cell, 0.0), 1.0)
+            dofs = [4 * cell, 4 * cell + 1, 4 * cell + 4, 4 * cell + 5]
+            weights = hermite_shape_functions(zeta, self.spacing)
+            wheels.append((dofs, weights, cell))
+            w[dofs, i] = weights
+            w[self.wheel_dofs[i], i] = -1.0
+            columns = self.inverse_columns[:, [self.column_of[d] for d in dofs]]
+            w_inv[:, i] = (
+                columns @ weights - self.inverse_columns[:, self.column_of[self.wheel_dofs[i]]]
+            )
+        return Contact(tuple(wheels), w, w_inv)
+
+    def step(self, contact: Contact, r, u, velocity, acceleration):
+        """(u, velocity, acceleration) one step on, under the irregularity ``r`` (4,...) m."""
+        w, w_inv = contact.w, contact.w_inv
+        # energy k_h/2 (a.u + r)^2: stiffness k_h a a^T, load -k_h a r
+        load = -self.k_h * (w @ r)
+        rhs = (
+            load
+            + self.mass @ (self.a0 * u + self.a2 * velocity + acceleration)
+            + self.damping @ (self.a1 * u + velocity)
+        )
+        x = self.lu.solve(rhs)
+        small = np.eye(4) / self.k_h + w.T @ w_inv
+        u_next = x - w_inv @ np.linalg.solve(small, w.T @ x)
+        acc_next = self.a0 * (u_next - u) - self.a2 * velocity - acceleration
+        velocity = velocity + 0.5 * self.dt * (acceleration + acc_next)
+        return u_next, velocity, acc_next
+
+    def channel_values(self, contact: Contact, r, u, acceleration) -> np.ndarray:
+        """Channel values (n_channels, ...) of the state (u, acceleration)."""
+        dofs1, weights1, cell1 = contact.wheels[0]
+        forces = self.k_h * (contact.w.T @ u + r)
+        out = np.empty((len(self.channels), *acceleration.shape[1:]))
+        for row, name in enumerate(self.channels):
+            spec = channel(name)
+            if spec.kind == "vehicle":
+                out[row] = self.outputs[name] @ acceleration[self.n_t : self.n]
+            elif spec.kind == "contact_force":
+                out[row] = forces[spec.wheel]
+            elif spec.kind == "rail":
+                out[row] = weights1 @ acceleration[dofs1]
+            elif spec.kind == "sleeper":
+                out[row] = acceleration[4 * cell1 + 2]
+            else:  # ballast
+                out[row] = acceleration[4 * cell1 + 3]
+        return out

@@ -2,7 +2,8 @@
 
 The physics of :mod:`ridepsd.solvers.montecarlo` (10-dof vehicle on an open chain of
 Hermite rail cells with sleepers and ballast, absorbing end zones, Newmark's average
-acceleration, rank-4 Woodbury contact update), but for one long run with any speed
+acceleration, rank-4 Woodbury contact update: the same step,
+:class:`ridepsd.solvers.montecarlo.ContactNewmark`), but for one long run with any speed
 history: the track is a **window** of ``window_cells`` cells that follows the vehicle.
 Whenever wheel 1 passes ``shift_cells`` beyond its start cell, the window moves forward
 by ``shift_cells``: the state of every node is handed to the node ``shift_cells`` behind
@@ -21,19 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse
-import scipy.sparse.linalg
 
-from ridepsd.model.channels import channel
 from ridepsd.model.params import ModelParameters
-from ridepsd.model.track import hermite_shape_functions
-from ridepsd.model.vehicle import (
-    N_VEHICLE_DOF,
-    WHEEL_DOFS,
-    vehicle_channel_weights,
-    vehicle_matrices,
-)
-from ridepsd.solvers.montecarlo import TrackRun, _track_matrices
+from ridepsd.solvers.montecarlo import ContactNewmark, TrackRun
 
 __all__ = ["RouteWindow", "route_window", "simulate_route"]
 
@@ -119,47 +110,18 @@ def simulate_route(
         raise ValueError("travel_m must not decrease")
     window = window or route_window(params)
     spacing = params.track.sleeper_spacing_m
-    k_h = params.contact_stiffness_n_per_m
     layout = TrackRun(
         0.0, 1, 0, 0, window.n_cells, window.wheel1_start_cell, window.absorber_cells, 0.0
     )
-    mass_t, damping_t, stiffness_t = _track_matrices(params, layout)
-    vehicle = vehicle_matrices(params.vehicle)
-    n_t = mass_t.shape[0]
-    n = n_t + N_VEHICLE_DOF
-    mass = scipy.sparse.block_diag([mass_t, vehicle.mass], format="csr")
-    damping = scipy.sparse.block_diag([damping_t, vehicle.damping], format="csr")
-    stiffness = scipy.sparse.block_diag([stiffness_t, vehicle.stiffness], format="csr")
-    dt = float(dt_s)
-    a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
-    lu = scipy.sparse.linalg.splu((stiffness + a0 * mass + a1 * damping).tocsc())
-    n_nodes = window.n_cells + 1
-    rail_dofs = np.concatenate([[4 * k, 4 * k + 1] for k in range(n_nodes)])
-    wheel_dofs = n_t + np.array(WHEEL_DOFS)
-    contact_dofs = np.concatenate([rail_dofs, wheel_dofs])
-    unit = np.zeros((n, contact_dofs.size))
-    unit[contact_dofs, np.arange(contact_dofs.size)] = 1.0
-    inverse_columns = lu.solve(unit)
-    column_of = {int(d): i for i, d in enumerate(contact_dofs)}
-    offsets = -np.asarray(params.vehicle.wheel_offsets_m)
+    system = ContactNewmark(params, layout, dt_s, tuple(channels))
+    n_t = system.n_t
     # the shift as a permutation of the track dofs: dof d of node k <- node k + shift
     shift = window.shift_cells
-    source = np.full(n_t, -1)
-    for k in range(n_nodes - shift):
-        for j in range(4):
-            to, frm = 4 * k + j, 4 * (k + shift) + j
-            if to < n_t and frm < n_t:
-                source[to] = frm
-    moved = source >= 0
-
-    outputs = {
-        name: vehicle_channel_weights(name, params.vehicle)
-        for name in channels
-        if channel(name).kind == "vehicle"
-    }
-    u = np.zeros(n)
-    velocity = np.zeros(n)
-    acceleration = np.zeros(n)
+    source = np.arange(n_t) + 4 * shift
+    moved = source < n_t
+    u = np.zeros(system.n)
+    velocity = np.zeros(system.n)
+    acceleration = np.zeros(system.n)
     origin = 0  # cells the window has moved
     out = np.zeros((len(channels), travel.size))
     for step in range(1, travel.size):
@@ -170,48 +132,10 @@ def simulate_route(
                 track = state[:n_t].copy()
                 state[:n_t] = 0.0
                 state[:n_t][moved] = track[source[moved]]
-        vectors = []
-        w = np.zeros((n, 4))
-        w_inv = np.zeros((n, 4))
-        for i in range(4):
-            x_cells = window.wheel1_start_cell + (offsets[i] + travel[step]) / spacing - origin
-            cell = int(np.floor(x_cells + 1e-9))
-            zeta = min(max(x_cells - cell, 0.0), 1.0)
-            dofs = [4 * cell, 4 * cell + 1, 4 * cell + 4, 4 * cell + 5]
-            weights = hermite_shape_functions(zeta, spacing)
-            vectors.append((dofs, weights, cell))
-            w[dofs, i] = weights
-            w[wheel_dofs[i], i] = -1.0
-            cols = [column_of[d] for d in dofs]
-            w_inv[:, i] = (
-                inverse_columns[:, cols] @ weights - inverse_columns[:, column_of[wheel_dofs[i]]]
-            )
+        contact = system.contact(window.wheel1_start_cell + cells_travelled - origin)
         r = r_all[step]
-        rhs = (
-            -k_h * (w @ r)
-            + mass @ (a0 * u + a2 * velocity + acceleration)
-            + damping @ (a1 * u + velocity)
-        )
-        x = lu.solve(rhs)
-        small = np.eye(4) / k_h + w.T @ w_inv
-        u_next = x - w_inv @ np.linalg.solve(small, w.T @ x)
-        acc_next = a0 * (u_next - u) - a2 * velocity - acceleration
-        velocity = velocity + 0.5 * dt * (acceleration + acc_next)
-        u, acceleration = u_next, acc_next
-        forces = k_h * (w.T @ u + r)
-        dofs1, weights1, cell1 = vectors[0]
-        for row, name in enumerate(channels):
-            spec = channel(name)
-            if spec.kind == "vehicle":
-                out[row, step] = outputs[name] @ acceleration[n_t : n_t + N_VEHICLE_DOF]
-            elif spec.kind == "contact_force":
-                out[row, step] = forces[spec.wheel]
-            elif spec.kind == "rail":
-                out[row, step] = weights1 @ acceleration[dofs1]
-            elif spec.kind == "sleeper":
-                out[row, step] = acceleration[4 * cell1 + 2]
-            else:
-                out[row, step] = acceleration[4 * cell1 + 3]
+        u, velocity, acceleration = system.step(contact, r, u, velocity, acceleration)
+        out[:, step] = system.channel_values(contact, r, u, acceleration)
         if progress is not None and step % 5000 == 0:
             progress(step / (travel.size - 1))
     return out
