@@ -13,7 +13,6 @@ healthy vehicle and with the secondary damping halved in the simulated vehicle o
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 
 import numpy as np
@@ -23,7 +22,7 @@ from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.route import estimate_record
 from ridepsd.estimation.spectra import SectionOptions
-from ridepsd.estimation.synthesis import RouteSection, synthesize_route
+from ridepsd.estimation.synthesis import random_route, synthesize_route
 from ridepsd.model.spectra import roughness_class_bounds
 
 SPEEDS_KMH = (40, 70, 100, 140, 180, 220, 260, 300)
@@ -31,12 +30,7 @@ NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "wheel1_acc": 1e-4}
 
 
 def _route(per_speed, seed, low=0.2, high=5.0):
-    rng = np.random.default_rng(seed)
-    return [
-        RouteSection(v / 3.6, float(np.exp(rng.uniform(np.log(low), np.log(high)))))
-        for v in SPEEDS_KMH
-        for _ in range(per_speed)
-    ]
+    return random_route(SPEEDS_KMH, per_speed, seed, low, high)
 
 
 def _figures(estimate, truth):
@@ -76,12 +70,8 @@ def main():
     args = parser.parse_args()
     params = monitor_parameters()
     gains = fixed_gains(params)
-    vehicle = params.vehicle
-    faulty = dataclasses.replace(
-        params,
-        vehicle=dataclasses.replace(
-            vehicle, secondary_damping_ns_per_m=0.5 * vehicle.secondary_damping_ns_per_m
-        ),
+    faulty = params.replace(
+        vehicle__secondary_damping_ns_per_m=0.5 * params.vehicle.secondary_damping_ns_per_m
     )
     n, s = args.per_speed, args.seed
     # name: channels, section length (m), rate (Hz), the simulated vehicle, route

@@ -63,12 +63,8 @@ def main():
         for i, v in enumerate(speeds)
         for j in range(args.sections)
     ]
-    vehicle = params
-    if args.fault != 1.0:
-        damping = params.vehicle.secondary_damping_ns_per_m * args.fault
-        vehicle = dataclasses.replace(
-            params, vehicle=dataclasses.replace(params.vehicle, secondary_damping_ns_per_m=damping)
-        )
+    damping = params.vehicle.secondary_damping_ns_per_m * args.fault
+    vehicle = params.replace(vehicle__secondary_damping_ns_per_m=damping)
     start = time.perf_counter()
     with ProgressBar(1000, "simulate", "permille") as bar:
         record, truth = simulate_measured_route(

@@ -25,7 +25,7 @@ from ridepsd.estimation.records import (
 from ridepsd.estimation.roughness import EstimatorOptions, calibrate, estimate_section
 from ridepsd.estimation.route import estimate_record
 from ridepsd.estimation.spectra import SectionOptions, WelchCovariance, section_spectra
-from ridepsd.estimation.synthesis import RouteSection, synthesize_route
+from ridepsd.estimation.synthesis import RouteSection, random_route, synthesize_route
 from ridepsd.model.spectra import roughness_class_bounds
 
 SPEEDS_KMH = (40, 70, 100, 140, 180, 220, 260, 300)
@@ -43,13 +43,8 @@ def gains(params):
 
 
 def _route(per_speed: int, seed: int, low=0.2, high=5.0):
-    """Sections at 40-300 km/h (runs of ``per_speed`` at each), roughness scale log-uniform."""
-    rng = np.random.default_rng(seed)
-    return [
-        RouteSection(v / 3.6, float(np.exp(rng.uniform(np.log(low), np.log(high)))))
-        for v in SPEEDS_KMH
-        for _ in range(per_speed)
-    ]
+    """Sections at 40-300 km/h (runs of ``per_speed`` at each), roughness log-uniform."""
+    return random_route(SPEEDS_KMH, per_speed, seed, low, high)
 
 
 def _run(gains, params, route, channels, length_m, fs, seed, vehicle_gains=None):
@@ -112,12 +107,8 @@ def healthy_three(gains, params):
 @pytest.fixture(scope="module")
 def damper_fault(gains, params):
     """The same route with the secondary damping halved in the simulated vehicle only."""
-    vehicle = params.vehicle
-    faulty = dataclasses.replace(
-        params,
-        vehicle=dataclasses.replace(
-            vehicle, secondary_damping_ns_per_m=0.5 * vehicle.secondary_damping_ns_per_m
-        ),
+    faulty = params.replace(
+        vehicle__secondary_damping_ns_per_m=0.5 * params.vehicle.secondary_damping_ns_per_m
     )
     route = _route(15, 3, 0.3, 3.0)
     return _run(gains, params, route, THREE, 1000.0, 2048.0, 3, vehicle_gains=fixed_gains(faulty))

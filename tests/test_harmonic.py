@@ -9,8 +9,12 @@ from ridepsd.grids import frequency_grid
 from ridepsd.model.channels import PREDICTED_CHANNELS
 from ridepsd.model.spectra import spectrum_by_name
 from ridepsd.model.track import chain_matrices, floquet_track, hermite_shape_functions
-from ridepsd.results import UnitSpectrumResponse
-from ridepsd.solvers.harmonic import harmonic_model, harmonic_pseudo_responses, moving_point_kernel
+from ridepsd.solvers.harmonic import (
+    harmonic_model,
+    harmonic_pseudo_responses,
+    harmonic_unit_spectrum_response,
+    moving_point_kernel,
+)
 from ridepsd.solvers.pem import (
     moving_period_matrices,
     pseudo_responses,
@@ -140,13 +144,7 @@ def test_standard_deviations_of_the_two_solvers_agree_within_0_1_percent(
         discontinuities_hz=FRA6.switch_frequencies_hz(speed),
     )
     model = harmonic_model(params, speed)
-    harmonic = UnitSpectrumResponse(
-        speed,
-        grid,
-        PREDICTED_CHANNELS,
-        np.arange(17) * model.period_s / 16,
-        np.abs(harmonic_pseudo_responses(model, grid)) ** 2,
-    ).to_result(FRA6)
+    harmonic = harmonic_unit_spectrum_response(model, grid).to_result(FRA6)
     # Newmark's error falls as dt^2; at 250 km/h the period maximum of the wheel force
     # needs 80 steps per 2 kHz cycle to come within 0.04 % (0.13 % at 40)
     period = unit_spectrum_response(
@@ -180,13 +178,7 @@ def test_the_two_solvers_agree_on_the_body_above_the_pivots_and_the_rear_axle_bo
     )
     names = ("body_front_acc", "body_rear_acc", "wheel2_acc", "wheel4_acc")
     model = harmonic_model(params, speed)
-    harmonic = UnitSpectrumResponse(
-        speed,
-        grid,
-        names,
-        np.arange(17) * model.period_s / 16,
-        np.abs(harmonic_pseudo_responses(model, grid, names)) ** 2,
-    ).to_result(FRA6)
+    harmonic = harmonic_unit_spectrum_response(model, grid, names).to_result(FRA6)
     period = unit_spectrum_response(
         moving_period_matrices(params, speed, 300.0, channels=names), grid
     ).to_result(FRA6)

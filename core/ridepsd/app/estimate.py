@@ -133,13 +133,8 @@ def run_synthesize(args: argparse.Namespace) -> int:
         for _ in range(args.sections_per_speed):
             route.append(RouteSection(v, thetas[k % len(thetas)]))
             k += 1
-    vehicle = params
-    if args.degrade_secondary_damping != 1.0:
-        damping = params.vehicle.secondary_damping_ns_per_m * args.degrade_secondary_damping
-        vehicle = dataclasses.replace(
-            params,
-            vehicle=dataclasses.replace(params.vehicle, secondary_damping_ns_per_m=damping),
-        )
+    damping = params.vehicle.secondary_damping_ns_per_m * args.degrade_secondary_damping
+    vehicle = params.replace(vehicle__secondary_damping_ns_per_m=damping)
     noise = {c: p for c, p in _noise(args.noise).items() if c in channels}
     if args.tier == "physics":
         with ProgressBar(1000, "simulate", "permille") as bar:

@@ -29,7 +29,7 @@ from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.model.spectra import roughness_class, spectrum_by_name
 
-__all__ = ["RouteSection", "SynthesisTruth", "synthesize_route"]
+__all__ = ["RouteSection", "SynthesisTruth", "random_route", "synthesize_route"]
 
 PAD = 32
 
@@ -40,6 +40,26 @@ class RouteSection:
 
     speed_mps: float
     theta: float
+
+
+def random_route(
+    speeds_kmh, per_speed: int, seed: int, low: float = 0.2, high: float = 5.0
+) -> list[RouteSection]:
+    """Runs of ``per_speed`` sections at each speed (km/h), each section's roughness scale
+    drawn log-uniform in [low, high] (seeded): the routes the estimator's statistics are
+    measured on.
+
+    Examples
+    --------
+    >>> [round(s.speed_mps * 3.6) for s in random_route((40, 300), 2, seed=0)]
+    [40, 40, 300, 300]
+    """
+    rng = np.random.default_rng(seed)
+    return [
+        RouteSection(v / 3.6, float(np.exp(rng.uniform(np.log(low), np.log(high)))))
+        for v in speeds_kmh
+        for _ in range(per_speed)
+    ]
 
 
 @dataclass(frozen=True)
