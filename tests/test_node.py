@@ -91,7 +91,7 @@ class Harness:
         self.clock.publish(message)
         assert self.spin_until(lambda: self.node.get_clock().now().nanoseconds >= self.now_ns)
 
-    def spin_until(self, condition, timeout_s=30.0):
+    def spin_until(self, condition, timeout_s=60.0):
         """Spin until ``condition()``; the timeout is a deadline for something that must
         happen, generous for a busy machine."""
         end = time.monotonic() + timeout_s

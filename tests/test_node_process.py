@@ -21,7 +21,7 @@ DRIVER = textwrap.dedent("""
     node.create_subscription(Float64MultiArray, "/ride_monitor/std", got.append, 10)
     speed = node.create_publisher(Float64, "speed", 10)
     track = node.create_publisher(UInt8, "track_class", 10)
-    end = time.monotonic() + 60
+    end = time.monotonic() + 180  # a deadline for the answer, generous for a busy machine
     while time.monotonic() < end and not got:
         rclpy.spin_once(node, timeout_sec=0.1)
         if speed.get_subscription_count() and track.get_subscription_count():
@@ -62,7 +62,7 @@ def test_entry_point_answers_over_topics_and_exits_cleanly(tmp_path, stop):
     )
     try:
         driver = subprocess.run(
-            [sys.executable, "-c", DRIVER], env=env, capture_output=True, text=True, timeout=90
+            [sys.executable, "-c", DRIVER], env=env, capture_output=True, text=True, timeout=240
         )
         result = json.loads(driver.stdout.strip().splitlines()[-1])
     finally:

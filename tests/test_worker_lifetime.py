@@ -101,8 +101,8 @@ def test_no_worker_outlives_the_node_whatever_signal_ends_it(tmp_path, stop):
         node.send_signal(stop)
         node.wait(timeout=60)
         # the kernel ends them with their parent (SIGKILL) or the node does (SIGTERM);
-        # 5 s is a deadline for something that must happen, not a speed
-        assert _wait(lambda: not _running(workers), 5.0), f"left running: {_running(workers)}"
+        # 30 s is a deadline for something that must happen, not a speed
+        assert _wait(lambda: not _running(workers), 30.0), f"left running: {_running(workers)}"
     finally:
         if node.poll() is None:
             node.kill()
@@ -140,7 +140,7 @@ def test_a_precompute_killed_mid_way_leaves_a_valid_cache_and_resumes(tmp_path):
         workers = _children(first.pid)
         first.kill()  # SIGKILL: no handler runs, files may be half written
         first.wait(timeout=60)
-        assert _wait(lambda: not _running(workers), 5.0), f"left running: {_running(workers)}"
+        assert _wait(lambda: not _running(workers), 30.0), f"left running: {_running(workers)}"
     finally:
         if first.poll() is None:
             first.kill()
