@@ -30,9 +30,8 @@ from ridepsd.estimation.roughness import (
     DEFAULT_BAND_LIMITS_HZ,
     EstimatorOptions,
     calibrate,
-    estimate_section,
 )
-from ridepsd.estimation.route import RouteEstimate, Truth
+from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
 from ridepsd.estimation.synthesis import RouteSection
 from ridepsd.progress import ProgressBar
@@ -90,7 +89,10 @@ def main():
         calibration = calibrate(sections[:1], truth.theta[0], gains, params, base)
         estimated = sections[1:]
     options = dataclasses.replace(base, calibration=calibration)
-    estimates = [estimate_section(s, gains, params, options) for s in estimated]
+    route_estimate = estimate_sections(
+        estimated, gains, params, options=options, quality=record.quality
+    )
+    estimates = route_estimate.sections
     inside, right, shifts = [], [], []
     for e in estimates:
         true = truth.a_v[e.section.index]
@@ -99,16 +101,8 @@ def main():
         right.append(r.most_probable_class == truth.true_class[e.section.index])
         shifts.append(float(np.log(r.a_v / true) / r.se_log))
     out = Path(args.out)
-    route_estimate = RouteEstimate(tuple(estimates), options, dict(record.quality))
     route_estimate.write(out)
-    known = Truth(
-        truth.start_m,
-        truth.end_m,
-        truth.a_v,
-        truth.true_class,
-        np.full(truth.a_v.size, args.fault != 1.0),
-    )
-    route_estimate.plot(out / "roughness.png", truth=known)
+    route_estimate.plot(out / "roughness.png", truth=truth)
     summary = {
         "sections_estimated": len(estimates),
         "route_km": len(route) * args.section_length_m / 1e3,

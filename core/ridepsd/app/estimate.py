@@ -22,9 +22,9 @@ from ridepsd.estimation.models import fixed_gains, moving_gains
 from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
 from ridepsd.estimation.records import read_csv, write_csv
 from ridepsd.estimation.roughness import EstimatorOptions, calibrate
-from ridepsd.estimation.route import Truth, estimate_record, read_truth
+from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
-from ridepsd.estimation.synthesis import RouteSection, synthesize_route
+from ridepsd.estimation.synthesis import RouteSection, Truth, synthesize_route
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.model.params import load_parameters, monitor_parameters
 from ridepsd.online.cache import cache_key
@@ -164,19 +164,11 @@ def run_synthesize(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(record, out / "record.csv")
-    known = Truth(
-        start_m=truth.start_m,
-        end_m=truth.end_m,
-        a_v=truth.a_v,
-        true_class=truth.true_class,
-        fault=np.full(truth.a_v.size, args.degrade_secondary_damping != 1.0),
-    )
+    truth = dataclasses.replace(truth, fault=args.degrade_secondary_damping != 1.0)
     document = {
-        **known.to_dict(),
-        "spectrum": args.spectrum,
+        **truth.to_dict(),
         "tier": args.tier,
         "model": args.model if args.tier == "statistics" else "time-domain simulation",
-        "speed_mps": truth.speed_mps.tolist(),
         "secondary_damping_factor": args.degrade_secondary_damping,
         "seed": args.seed,
     }
@@ -208,13 +200,13 @@ def run_estimate(args: argparse.Namespace) -> int:
     options = EstimatorOptions(
         spectrum=args.spectrum, noise_psd=_noise(args.noise), calibration=calibration
     )
-    truth = read_truth(args.truth) if args.truth else None
+    truth = Truth.read(args.truth) if args.truth else None
     record = read_csv(args.record)
-    sections = SectionOptions(section_length_m=args.section_length_m)
+    spectra = section_spectra(record, SectionOptions(section_length_m=args.section_length_m))
     out = Path(args.out)
     if args.calibrate:
         index, _, a_v = args.calibrate.partition(":")
-        reference = [s for s in section_spectra(record, sections) if s.index == int(index)]
+        reference = [s for s in spectra if s.index == int(index)]
         if not reference:
             raise ValueError(f"--calibrate: the record has no full section {index}")
         theta = float(a_v) / options.track.roughness
@@ -235,12 +227,12 @@ def run_estimate(args: argparse.Namespace) -> int:
             + ", ".join(f"{name} {10 * np.log10(g):+.2f}" for name, g in fitted.items())
         )
         options = dataclasses.replace(options, calibration=fitted)
-    route = estimate_record(
-        record, gains, params, sections=sections, options=options, progress=True
+    if not spectra:
+        raise ValueError(f"{args.record}: no full {args.section_length_m:g} m section")
+    route = estimate_sections(
+        spectra, gains, params, options=options, quality=record.quality, progress=True
     )
     written = route.write(out)
-    if not route.sections:
-        raise ValueError(f"{args.record}: no full {args.section_length_m:g} m section")
     route.plot(out / "roughness.png", truth=truth)
     worst = max(
         range(len(route.sections)),

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.signal
 
 from ridepsd.estimation.records import MeasuredRecord
-from ridepsd.estimation.synthesis import RouteSection, SynthesisTruth
+from ridepsd.estimation.synthesis import RouteSection, Truth
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.profiles import profile_sample
 from ridepsd.model.spectra import SWITCH_WAVELENGTH_M, roughness_class, spectrum_by_name
@@ -106,7 +106,7 @@ def simulate_measured_route(
     options: PhysicsOptions | None = None,
     seed: int = 0,
     progress=None,
-) -> tuple[MeasuredRecord, SynthesisTruth]:
+) -> tuple[MeasuredRecord, Truth]:
     """A measured record of ``route`` from the time-domain simulator, and its truth.
 
     Parameters
@@ -188,7 +188,7 @@ def simulate_measured_route(
     v_out = np.gradient(x_out, 1.0 / fs)
     record = MeasuredRecord(fs, 0.0, v_out, {n: d[: x_out.size] for n, d in data.items()})
     a_v = thetas * track.roughness
-    truth = SynthesisTruth(
+    truth = Truth(
         spectrum=spectrum,
         start_m=starts,
         end_m=starts + section_length_m,
@@ -196,5 +196,6 @@ def simulate_measured_route(
         theta=thetas,
         a_v=a_v,
         true_class=np.array([roughness_class(a) for a in a_v]),
+        fault=vehicle != params,
     )
     return record, truth

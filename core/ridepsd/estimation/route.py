@@ -20,12 +20,13 @@ from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.estimation.roughness import EstimatorOptions, SectionEstimate, estimate_section
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
+from ridepsd.estimation.synthesis import Truth
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.spectra import roughness_class_bounds
 from ridepsd.progress import ProgressBar
 from ridepsd.results import pyplot
 
-__all__ = ["RouteEstimate", "Truth", "estimate_record", "read_truth"]
+__all__ = ["RouteEstimate", "estimate_record", "estimate_sections"]
 
 CSV_COLUMNS = (
     "index",
@@ -43,41 +44,6 @@ CSV_COLUMNS = (
     "excluded_channels",
     "channels",
 )
-
-
-@dataclass(frozen=True)
-class Truth:
-    """Known roughness per section (from a generator): arrays (n,), A_v in cm²·rad/m."""
-
-    start_m: np.ndarray
-    end_m: np.ndarray
-    a_v: np.ndarray
-    true_class: np.ndarray
-    fault: np.ndarray
-
-    def to_dict(self) -> dict:
-        return {
-            "start_m": self.start_m.tolist(),
-            "end_m": self.end_m.tolist(),
-            "a_v_cm2_rad_per_m": self.a_v.tolist(),
-            "true_class": [int(c) for c in self.true_class],
-            "fault": [bool(f) for f in self.fault],
-        }
-
-
-def read_truth(path) -> Truth:
-    """A truth file written by ``ridepsd synthesize`` (JSON)."""
-    data = json.loads(Path(path).read_text())
-    try:
-        return Truth(
-            start_m=np.asarray(data["start_m"], dtype=float),
-            end_m=np.asarray(data["end_m"], dtype=float),
-            a_v=np.asarray(data["a_v_cm2_rad_per_m"], dtype=float),
-            true_class=np.asarray(data["true_class"], dtype=int),
-            fault=np.asarray(data["fault"], dtype=bool),
-        )
-    except KeyError as error:
-        raise ValueError(f"{path}: not a truth file (missing {error})") from None
 
 
 @dataclass(frozen=True)
@@ -293,11 +259,27 @@ def estimate_record(
     >>> [s.roughness.most_probable_class for s in route.sections]
     [3, 3, 3]
     """
-    options = options or EstimatorOptions()
     spectra = section_spectra(record, sections)
+    return estimate_sections(
+        spectra, gains, params, options=options, quality=record.quality, progress=progress
+    )
+
+
+def estimate_sections(
+    spectra: list,
+    gains: GainSource,
+    params: ModelParameters,
+    *,
+    options: EstimatorOptions | None = None,
+    quality: dict | None = None,
+    progress: bool = False,
+) -> RouteEstimate:
+    """Estimate sections already cut (:func:`ridepsd.estimation.spectra.section_spectra`);
+    ``quality``: the record's repairs, for the record."""
+    options = options or EstimatorOptions()
     out = []
     with ProgressBar(len(spectra), "estimate", "sections", enabled=progress) as bar:
         for done, section in enumerate(spectra, start=1):
             out.append(estimate_section(section, gains, params, options))
             bar.update(done)
-    return RouteEstimate(tuple(out), options, dict(record.quality))
+    return RouteEstimate(tuple(out), options, dict(quality or {}))

@@ -20,7 +20,9 @@ interval coverage) on many sections in seconds.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.fft
@@ -29,7 +31,7 @@ from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.model.spectra import roughness_class, spectrum_by_name
 
-__all__ = ["RouteSection", "SynthesisTruth", "random_route", "synthesize_route"]
+__all__ = ["RouteSection", "Truth", "random_route", "synthesize_route"]
 
 PAD = 32
 
@@ -63,11 +65,12 @@ def random_route(
 
 
 @dataclass(frozen=True)
-class SynthesisTruth:
-    """What a synthetic record was made from, per section (arrays (n_sections,)).
+class Truth:
+    """What a generated record was made from, per section (arrays (n_sections,)).
 
-    ``a_v`` in cm²·rad/m, ``true_class`` the FRA class whose range holds it,
-    ``start_m``/``end_m`` the sections' track distance, m.
+    ``a_v`` in cm²·rad/m (theta times the configured ``spectrum``'s), ``true_class`` the
+    FRA class whose range holds it, ``start_m``/``end_m`` the sections' track distance,
+    m; ``fault``: the simulated vehicle differs from the model.
     """
 
     spectrum: str
@@ -77,6 +80,38 @@ class SynthesisTruth:
     theta: np.ndarray
     a_v: np.ndarray
     true_class: np.ndarray
+    fault: bool = False
+
+    def to_dict(self) -> dict:
+        """JSON-ready (the ``truth.json`` of ``ridepsd synthesize``; :meth:`read`)."""
+        return {
+            "spectrum": self.spectrum,
+            "start_m": self.start_m.tolist(),
+            "end_m": self.end_m.tolist(),
+            "speed_mps": self.speed_mps.tolist(),
+            "theta": self.theta.tolist(),
+            "a_v_cm2_rad_per_m": self.a_v.tolist(),
+            "true_class": [int(c) for c in self.true_class],
+            "fault": bool(self.fault),
+        }
+
+    @classmethod
+    def read(cls, path) -> Truth:
+        """A truth file (JSON written from :meth:`to_dict`); ValueError if it is not one."""
+        data = json.loads(Path(path).read_text())
+        try:
+            return cls(
+                spectrum=str(data["spectrum"]),
+                start_m=np.asarray(data["start_m"], dtype=float),
+                end_m=np.asarray(data["end_m"], dtype=float),
+                speed_mps=np.asarray(data["speed_mps"], dtype=float),
+                theta=np.asarray(data["theta"], dtype=float),
+                a_v=np.asarray(data["a_v_cm2_rad_per_m"], dtype=float),
+                true_class=np.asarray(data["true_class"], dtype=int),
+                fault=bool(data["fault"]),
+            )
+        except (KeyError, TypeError) as error:
+            raise ValueError(f"{path}: not a truth file ({error!r})") from None
 
 
 def synthesize_route(
@@ -89,7 +124,7 @@ def synthesize_route(
     sample_rate_hz: float = 2048.0,
     noise_psd: dict | None = None,
     seed: int = 0,
-) -> tuple[MeasuredRecord, SynthesisTruth]:
+) -> tuple[MeasuredRecord, Truth]:
     """A record of consecutive sections and its truth.
 
     Parameters
@@ -153,7 +188,7 @@ def synthesize_route(
     theta = np.array([s.theta for s in route], dtype=float)
     a_v = theta * track.roughness
     starts = np.array(starts)
-    truth = SynthesisTruth(
+    truth = Truth(
         spectrum=spectrum,
         start_m=starts,
         end_m=np.append(starts[1:], distance),
