@@ -23,6 +23,8 @@ __all__ = [
     "band_weights",
     "frequency_grid",
     "integrate_psd",
+    "interpolate_rows",
+    "lagrange_weights",
     "spectrum_grid",
     "trapezoid_weights",
 ]
@@ -144,3 +146,37 @@ def trapezoid_weights(
             f"the band {tuple(band_hz)} Hz does not overlap the grid {f[0]:g}-{f[-1]:g} Hz"
         )
     return band_weights(f, lo, hi)
+
+
+def lagrange_weights(speeds: np.ndarray, speed: float) -> list[tuple[int, float]]:
+    """Cubic Lagrange weights ``[(index, weight), ...]`` over the 4 grid speeds of the
+    increasing ``speeds`` around ``speed`` (fewer near the ends of the grid; a single
+    weight 1 at a grid speed): how responses between grid speeds are blended.
+
+    Examples
+    --------
+    >>> lagrange_weights(np.array([10.0, 20.0, 30.0, 40.0]), 20.0)
+    [(1, 1.0)]
+    >>> [(i, round(w, 4)) for i, w in lagrange_weights(np.array([10.0, 20.0, 30.0, 40.0]), 25.0)]
+    [(0, -0.0625), (1, 0.5625), (2, 0.5625), (3, -0.0625)]
+    """
+    hit = np.flatnonzero(np.abs(speeds - speed) <= 1e-12 * abs(speed))  # isclose, cheaper
+    if hit.size:
+        return [(int(hit[0]), 1.0)]
+    upper = int(np.searchsorted(speeds, speed))
+    indices = [i for i in range(upper - 2, upper + 2) if 0 <= i < speeds.size]
+    weights = []
+    for i in indices:
+        others = [speeds[j] for j in indices if j != i]
+        weights.append((i, float(np.prod([(speed - o) / (speeds[i] - o) for o in others]))))
+    return weights
+
+
+def interpolate_rows(log_x: np.ndarray, rows: np.ndarray, log_at: np.ndarray) -> np.ndarray:
+    """Linear interpolation of every row of ``rows`` (n_rows, n) given at the increasing
+    ``log_x`` (n,) (log frequencies) at ``log_at`` (m,), clamped to the ends: (n_rows, m)."""
+    index = np.clip(np.searchsorted(log_x, log_at), 1, log_x.size - 1)
+    x0, x1 = log_x[index - 1], log_x[index]
+    t = np.clip((log_at - x0) / (x1 - x0), 0.0, 1.0)
+    below, above = rows.take(index - 1, axis=1), rows.take(index, axis=1)
+    return below + (above - below) * t

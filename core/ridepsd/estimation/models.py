@@ -9,7 +9,10 @@ to irregularity PSD on a frequency grid; a *gain source* is any callable
 - :func:`moving_gains`: the moving model's period mean (the harmonic solver, a few s per
   speed), which is what a Welch estimate over many sleeper periods measures.
 
-Both cache their results per speed rounded to ``speed_step_mps``.
+Both compute at multiples of ``speed_step_mps`` and blend the four around the asked speed
+at fixed wavenumber (:func:`blend_gains`, the predictor's rule): taking the nearest
+multiple instead put the fringes of a 60 km/h section 0.5 % off in frequency and band
+gains up to 13 % off.
 """
 
 from __future__ import annotations
@@ -19,13 +22,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ridepsd.grids import frequency_grid
+from ridepsd.grids import frequency_grid, interpolate_rows, lagrange_weights
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.model.params import ModelParameters
 from ridepsd.solvers.fixed import fixed_transfer_functions
 from ridepsd.solvers.moving import MovingOptions, moving_unit_response
 
-__all__ = ["GainSource", "UnitGains", "fixed_gains", "gain_grid", "moving_gains"]
+__all__ = [
+    "GainSource",
+    "UnitGains",
+    "blend_gains",
+    "fixed_gains",
+    "gain_grid",
+    "moving_gains",
+]
 
 
 @dataclass(frozen=True)
@@ -72,18 +82,45 @@ def gain_grid(params: ModelParameters, speed_mps: float, f_max_hz: float) -> np.
     )
 
 
-def _cached(compute: Callable[[float], UnitGains], speed_step_mps: float) -> GainSource:
-    store: dict[float, UnitGains] = {}
+def blend_gains(nodes: list[tuple[UnitGains, float]], speed_mps: float) -> UnitGains:
+    """Gains at ``speed_mps`` from gains at nearby speeds with weights ``[(gains, c), ...]``
+    (cubic Lagrange, :func:`ridepsd.grids.lagrange_weights`), blended at fixed wavenumber:
+    gain_v(f) = sum_n c_n gain_n(f v_n / v). The wheelbase and bogie-centre fringes
+    (time lags d / v) and the sleeper-passing features sit at fixed f / v, so they are
+    exact; only the resonances, fixed in f, are interpolated (as the predictor does).
+    The points are the nearest speed's, mapped to ``speed_mps``; negative undershoots of
+    the cubic weights are cut at 0."""
+    nearest = min(nodes, key=lambda node: abs(node[0].speed_mps - speed_mps))[0]
+    frequencies = nearest.frequencies_hz * (speed_mps / nearest.speed_mps)
+    names = list(nearest.gains)
+    total = 0.0
+    for gains, weight in nodes:
+        rows = np.array([gains.gains[name] for name in names])
+        at = np.log(frequencies * (gains.speed_mps / speed_mps))
+        total = total + weight * interpolate_rows(np.log(gains.frequencies_hz), rows, at)
+    total = np.maximum(total, 0.0)
+    return UnitGains(float(speed_mps), frequencies, dict(zip(names, total, strict=True)))
+
+
+def _lattice(compute: Callable[[float], UnitGains], speed_step_mps: float) -> GainSource:
+    """A gain source computing at multiples of ``speed_step_mps`` (each once, the last
+    512 kept) and blending the 4 around the asked speed (:func:`blend_gains`)."""
+    store: dict[int, UnitGains] = {}
+
+    def node(k: int) -> UnitGains:
+        if k not in store:
+            if len(store) > 512:
+                store.pop(next(iter(store)))
+            store[k] = compute(k * speed_step_mps)
+        return store[k]
 
     def source(speed_mps: float) -> UnitGains:
         if not (np.isfinite(speed_mps) and speed_mps > 0):
             raise ValueError(f"speed {speed_mps!r} m/s: need a finite speed > 0")
-        key = round(round(speed_mps / speed_step_mps) * speed_step_mps, 9) or speed_step_mps
-        if key not in store:
-            if len(store) > 512:
-                store.pop(next(iter(store)))
-            store[key] = compute(key)
-        return store[key]
+        first = max(int(np.floor(speed_mps / speed_step_mps)) - 1, 1)
+        lattice = np.arange(first, first + 4) * speed_step_mps
+        weights = lagrange_weights(lattice, speed_mps)
+        return blend_gains([(node(first + i), w) for i, w in weights], speed_mps)
 
     return source
 
@@ -106,7 +143,7 @@ def fixed_gains(
         h = fixed_transfer_functions(params, speed_mps, f)
         return UnitGains(speed_mps, f, {c: np.abs(h[c]) ** 2 for c in MEASURABLE_CHANNELS})
 
-    return _cached(compute, speed_step_mps)
+    return _lattice(compute, speed_step_mps)
 
 
 def moving_gains(
@@ -130,4 +167,4 @@ def moving_gains(
         mean = np.tensordot(weights / weights.sum(), response.gain, axes=1)
         return UnitGains(speed_mps, f, dict(zip(MEASURABLE_CHANNELS, mean, strict=True)))
 
-    return _cached(compute, speed_step_mps)
+    return _lattice(compute, speed_step_mps)

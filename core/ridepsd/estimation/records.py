@@ -26,7 +26,14 @@ import numpy as np
 from ridepsd.errors import MeasurementWarning
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 
-__all__ = ["MeasuredRecord", "RecordChecks", "read_csv", "record_from_samples", "write_csv"]
+__all__ = [
+    "MeasuredRecord",
+    "RecordChecks",
+    "mark_bad_samples",
+    "read_csv",
+    "record_from_samples",
+    "write_csv",
+]
 
 
 @dataclass(frozen=True)
@@ -188,7 +195,7 @@ def record_from_samples(
         values = np.where(np.isfinite(values), values, np.nan)
         column = np.full(n, np.nan)
         column[index] = values
-        uniform[name] = _mark_bad(name, column, checks, quality)
+        uniform[name] = mark_bad_samples(name, column, checks, quality)
     bad = {k: c for k, c in quality.items() if c and k != "gap_samples"}
     if bad or quality["gap_samples"]:
         warnings.warn(
@@ -216,8 +223,11 @@ def _runs(mask: np.ndarray, length: int) -> np.ndarray:
     return out
 
 
-def _mark_bad(name: str, x: np.ndarray, checks: RecordChecks, quality: Counter) -> np.ndarray:
-    """``x`` with saturated and stalled samples set to NaN (counted)."""
+def mark_bad_samples(
+    name: str, x: np.ndarray, checks: RecordChecks, quality: Counter
+) -> np.ndarray:
+    """``x`` (m/s², (n,)) with saturated and stalled samples set to NaN, counted in
+    ``quality`` under ``<name>:saturated`` and ``<name>:stalled``."""
     x = x.copy()
     finite = np.isfinite(x)
     if not finite.any():

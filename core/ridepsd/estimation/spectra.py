@@ -41,6 +41,7 @@ __all__ = [
     "SectionSpectra",
     "WelchCovariance",
     "WelchSpectrum",
+    "channel_spectrum",
     "section_spectra",
     "third_octave_bands",
 ]
@@ -278,7 +279,7 @@ def section_spectra(record: MeasuredRecord, options: SectionOptions | None = Non
             continue
         spectra, discarded = {}, {}
         for name, values in record.channels.items():
-            result = _channel_spectrum(name, values[i0:i1], speed, fs, options, discarded)
+            result = channel_spectrum(name, values[i0:i1], speed, fs, options, discarded)
             if result is not None:
                 spectra[name] = result
         out.append(
@@ -296,7 +297,20 @@ def section_spectra(record: MeasuredRecord, options: SectionOptions | None = Non
     return out
 
 
-def _channel_spectrum(name, x, speed, fs, options, discarded):
+def channel_spectrum(
+    name: str,
+    x: np.ndarray,
+    speed: np.ndarray,
+    fs: float,
+    options: SectionOptions,
+    discarded: dict,
+) -> WelchSpectrum | None:
+    """One channel's Welch estimate over one section's samples.
+
+    ``x`` (m/s², (n,), NaN where bad) and ``speed`` (m/s at each sample, (n,)) sampled at
+    ``fs`` Hz. Discarded segments are counted into ``discarded``; None (and
+    ``<name>:dropped``) when fewer than ``options.min_segments`` are good.
+    """
     nperseg = round(fs * options.segment_m(name) / speed.mean())
     nperseg = max(nperseg + nperseg % 2, 16)  # even, for the half-segment overlap
     step = nperseg // 2

@@ -37,9 +37,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ridepsd.errors import CacheWarning, NotPreparedError, UndampedRailWarning
-from ridepsd.grids import P2_BAND_HZ, P2_BAND_STEP_HZ, band_weights, frequency_grid
+from ridepsd.estimation.models import UnitGains, blend_gains
+from ridepsd.grids import (
+    P2_BAND_HZ,
+    P2_BAND_STEP_HZ,
+    band_weights,
+    frequency_grid,
+    interpolate_rows,
+    lagrange_weights,
+)
 from ridepsd.indicators.ride import IndicatorSettings, IndicatorWeights, ride_indicators
-from ridepsd.model.channels import CHANNELS, PREDICTED_CHANNELS
+from ridepsd.model.channels import CHANNELS, MEASURABLE_CHANNELS, PREDICTED_CHANNELS
 from ridepsd.model.params import ModelParameters, monitor_parameters
 from ridepsd.model.spectra import TrackSpectrum, spectrum_by_name
 from ridepsd.online.cache import ResponseCache, cache_key, default_cache_dir
@@ -257,6 +265,18 @@ class _SpeedData:
     def __post_init__(self):
         self.log_frequencies = np.log(self.frequencies_hz)
         self.gain_rows = np.ascontiguousarray(self.gain.reshape(-1, self.frequencies_hz.size))
+        self._period_mean: UnitGains | None = None
+
+    def period_mean(self, channels: tuple[str, ...]) -> UnitGains:
+        """The measurable channels' period-mean gains (trapezoid over the K + 1 instants
+        of the sleeper period; the gain's channel axis is ``channels``)."""
+        if self._period_mean is None:
+            trapezoid = np.ones(self.gain.shape[0])
+            trapezoid[[0, -1]] = 0.5
+            mean = np.tensordot(trapezoid / trapezoid.sum(), self.gain, axes=1).astype(float)
+            gains = {c: mean[i] for i, c in enumerate(channels) if c in MEASURABLE_CHANNELS}
+            self._period_mean = UnitGains(self.speed_mps, self.frequencies_hz, gains)
+        return self._period_mean
 
 
 class Predictor:
@@ -394,7 +414,7 @@ class Predictor:
 
     def ready_for(self, speed_mps: float) -> bool:
         """True when a query at ``speed_mps`` (m/s, inside the grid) can be answered."""
-        return all(i in self._data for i, _ in _lagrange_weights(self._speeds_mps, speed_mps))
+        return all(i in self._data for i, _ in lagrange_weights(self._speeds_mps, speed_mps))
 
     def _next_speed(self, pending: list[float]) -> float:
         """Take the next speed (km/h) to compute from ``pending``: those the focus needs,
@@ -402,7 +422,7 @@ class Predictor:
         focus = self._focus_mps
         if focus is None:
             return pending.pop(0)
-        needed = {self.config.speeds_kmh[i] for i, _ in _lagrange_weights(self._speeds_mps, focus)}
+        needed = {self.config.speeds_kmh[i] for i, _ in lagrange_weights(self._speeds_mps, focus)}
         best = min(pending, key=lambda kmh: (kmh not in needed, abs(kmh / 3.6 - focus)))
         pending.remove(best)
         return best
@@ -492,7 +512,7 @@ class Predictor:
                 f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s ({self.config.speeds_kmh[0]:g}-"
                 f"{self.config.speeds_kmh[-1]:g} km/h)"
             )
-        weights = _lagrange_weights(speeds, speed_mps)
+        weights = lagrange_weights(speeds, speed_mps)
         missing = [self.config.speeds_kmh[i] for i, _ in weights if i not in self._data]
         if missing:
             raise NotPreparedError(
@@ -516,20 +536,33 @@ class Predictor:
         )
         return dataclasses.replace(result, indicators=indicators)
 
+    def unit_gains(self, speed_mps: float) -> UnitGains:
+        """Period-mean output PSD per unit irregularity PSD at ``speed_mps`` (m/s), for
+        the measurable channels among :attr:`config.channels`: what a Welch estimate over
+        many sleeper periods measures (eq. 59 averaged over the period, trapezoid over the
+        K + 1 instants), blended between grid speeds at fixed wavenumber exactly as
+        :meth:`query` blends (see the module docstring). A gain source for
+        :mod:`ridepsd.estimation` (``predictor.unit_gains`` is a callable
+        ``speed_mps -> UnitGains``) that needs no solver run once the grid is ready.
 
-def _lagrange_weights(speeds: np.ndarray, speed: float) -> list[tuple[int, float]]:
-    """Cubic Lagrange weights over the 4 grid speeds around ``speed`` (fewer near the
-    ends of the grid; a single weight 1 at a grid speed)."""
-    hit = np.flatnonzero(np.abs(speeds - speed) <= 1e-12 * abs(speed))  # isclose, cheaper
-    if hit.size:
-        return [(int(hit[0]), 1.0)]
-    upper = int(np.searchsorted(speeds, speed))
-    indices = [i for i in range(upper - 2, upper + 2) if 0 <= i < speeds.size]
-    weights = []
-    for i in indices:
-        others = [speeds[j] for j in indices if j != i]
-        weights.append((i, float(np.prod([(speed - o) / (speeds[i] - o) for o in others]))))
-    return weights
+        Raises ValueError outside the grid, NotPreparedError when a grid speed it needs is
+        not prepared yet.
+        """
+        speeds = self._speeds_mps
+        if not (np.isfinite(speed_mps) and speeds[0] <= speed_mps <= speeds[-1]):
+            raise ValueError(
+                f"speed {speed_mps!r} m/s is outside the precomputed grid "
+                f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s"
+            )
+        weights = lagrange_weights(speeds, speed_mps)
+        missing = [self.config.speeds_kmh[i] for i, _ in weights if i not in self._data]
+        if missing:
+            raise NotPreparedError(
+                f"grid speeds {missing} km/h are not prepared yet", missing_kmh=tuple(missing)
+            )
+        return blend_gains(
+            [(self._data[i].period_mean(self.config.channels), w) for i, w in weights], speed_mps
+        )
 
 
 def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectrum_cache):
@@ -548,7 +581,7 @@ def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectr
     variance = variance.reshape(config.n_samples + 1, len(config.channels))
     gain_t0 = 0.0
     for data, weight in _bracketing(blend, speed_mps):
-        gain_t0 = gain_t0 + weight * _interpolate_rows(
+        gain_t0 = gain_t0 + weight * interpolate_rows(
             data.log_frequencies, data.gain[0], log_output + np.log(data.speed_mps / speed_mps)
         )
     input_psd = track.temporal_psd_per_hz(frequencies_hz, speed_mps)
@@ -670,15 +703,6 @@ def _bracketing(blend, speed_mps):
     above = min((d for d, _ in blend if d.speed_mps > speed_mps), key=lambda d: d.speed_mps)
     lam = (speed_mps - below.speed_mps) / (above.speed_mps - below.speed_mps)
     return [(below, 1.0 - lam), (above, lam)]
-
-
-def _interpolate_rows(log_x: np.ndarray, rows: np.ndarray, log_at: np.ndarray) -> np.ndarray:
-    """Linear interpolation in log f of every row of ``rows`` at ``log_at`` (clamped)."""
-    index = np.clip(np.searchsorted(log_x, log_at), 1, log_x.size - 1)
-    x0, x1 = log_x[index - 1], log_x[index]
-    t = np.clip((log_at - x0) / (x1 - x0), 0.0, 1.0)
-    below, above = rows.take(index - 1, axis=1), rows.take(index, axis=1)
-    return below + (above - below) * t
 
 
 def _spectrum(spectrum) -> TrackSpectrum:
