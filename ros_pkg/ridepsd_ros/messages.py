@@ -15,6 +15,7 @@ __all__ = [
     "status",
     "std_message",
     "std_messages",
+    "table_message",
     "unloading_message",
 ]
 
@@ -23,6 +24,22 @@ def _array(values: np.ndarray, label: str) -> Float64MultiArray:
     values = np.asarray(values, dtype=float)
     layout = MultiArrayLayout(
         dim=[MultiArrayDimension(label=label, size=values.size, stride=values.size)],
+        data_offset=0,
+    )
+    return Float64MultiArray(layout=layout, data=values.tolist())
+
+
+def table_message(dims: list, values: np.ndarray) -> Float64MultiArray:
+    """A labelled array of any rank: ``dims`` [(label, size), ...] outermost first,
+    ``values`` flat, row-major (strides as the MultiArrayLayout convention has them)."""
+    values = np.asarray(values, dtype=float)
+    sizes = [size for _, size in dims]
+    strides = [int(np.prod(sizes[k:])) for k in range(len(sizes))]
+    layout = MultiArrayLayout(
+        dim=[
+            MultiArrayDimension(label=label, size=size, stride=stride)
+            for (label, size), stride in zip(dims, strides, strict=True)
+        ],
         data_offset=0,
     )
     return Float64MultiArray(layout=layout, data=values.tolist())

@@ -40,17 +40,31 @@ from rcl_interfaces.msg import (
 )
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, LaserScan
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ridepsd.errors import NotPreparedError, route_warnings
+from ridepsd.estimation.roughness import EstimatorOptions
+from ridepsd.estimation.spectra import SectionOptions
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 from ridepsd.indicators.ride import COMFORT_TOPICS, IndicatorSettings
 from ridepsd.model.channels import CHANNELS, PREDICTED_CHANNELS
 from ridepsd.model.params import load_parameters, monitor_parameters
 from ridepsd.model.spectra import check_spectrum_family, spectrum_for_class
 from ridepsd.online.monitor import Monitor, MonitorSettings
+from ridepsd.online.observer import Observation
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 from . import messages
+from .measured import (
+    GRAVITY_MPS2,
+    InputRejected,
+    MeasuredInput,
+    observer_settings,
+    samples_of,
+    section_arrays,
+)
+from .topics import measured_input_topic, measured_output_topics
 
 __all__ = ["Publication", "RideMonitorNode", "main"]
 
@@ -80,13 +94,43 @@ _READ_ONLY = {
     "spectrum": ("fra", "'fra' (class + short wave), 'fra_only', or a spectrum name"),
     "cache_dir": ("", "predictor cache folder; empty: the user's cache dir"),
     "channels": ("", "comma-separated channels to publish; empty: all"),
+    "measured_channels": (
+        "",
+        "comma-separated measured accelerometer channels (body_acc, bogie1_acc, wheel1_acc, "
+        "...); each has measured.<channel>.* parameters; empty: prediction only",
+    ),
+    "reference_spectrum": ("fra4", "the spectrum measured roughness is relative to"),
 }
 _READ_ONLY_NUMBERS = {
     # name: (default, description, low, high)
     "f_min_hz": (0.5, "bottom of the frequency band, Hz", 0.01, 100.0),
     "f_max_hz": (2000.0, "top of the frequency band, Hz", 10.0, 10000.0),
     "indicator_window_s": (60.0, "window of the expected wheel-unloading peak, s", 1.0, 86400.0),
+    "section_length_m": (200.0, "track length of a measured section, m", 10.0, 100000.0),
 }
+
+# per measured channel c: measured.<c>.<name> (read only)
+_KINDS = {"imu": Imu, "batch": LaserScan}
+
+
+def _measured_defaults(channel: str) -> dict:
+    """name: (default, description) of one measured channel's parameters."""
+    imu = channel.startswith("body")
+    return {
+        "topic": (measured_input_topic(channel), "input topic"),
+        "kind": (
+            "imu" if imu else "batch",
+            "'imu' (sensor_msgs/Imu per sample, gravity included) or 'batch' "
+            "(sensor_msgs/LaserScan as a batch of samples, README)",
+        ),
+        "frame_id": (channel, "the sensor's frame: messages from another are refused"),
+        "sample_rate_hz": (256.0 if imu else 2048.0, "sample rate, Hz"),
+        "full_scale_mps2": (0.0, "sensor range, m/s^2; 0: saturation found from runs"),
+        "noise_psd": (DEFAULT_NOISE_PSD.get(channel, 0.0), "sensor noise floor, (m/s^2)^2/Hz"),
+        "gravity_mps2": (GRAVITY_MPS2, "subtracted from imu samples, m/s^2"),
+    }
+
+
 _DYNAMIC = {
     # name: (default, description, low, high)
     "speed_hysteresis_mps": (0.5, "republish when the speed moved more than this, m/s", 0.0, 20.0),
@@ -149,6 +193,7 @@ class RideMonitorNode(Node):
                     floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
                 ),
             )
+        self.measured_inputs = self._declare_measured()
         self._refuse_unknown_parameters()
         self._lock = threading.Lock()
         self.predictor = predictor or self._build_predictor()
@@ -179,6 +224,24 @@ class RideMonitorNode(Node):
             Float64MultiArray, "~/comfort/unloading_ratio_peak", 10
         )
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.observation = self._build_observation()
+        self.measured_pubs = {
+            topic: self.create_publisher(Float64MultiArray, topic, 10)
+            for topic in measured_output_topics(self.measured_inputs, self.get_name())
+        }
+        self.measured_taken: Counter = Counter()  # measured messages handled, per channel
+        self.last_estimate = None
+        for spec in self.measured_inputs.values():
+            reliable = QoSProfile(
+                depth=max(INPUT_DEPTH, int(2 * spec.sample_rate_hz)),  # >= 2 s of samples
+                reliability=ReliabilityPolicy.RELIABLE,
+            )
+            self.create_subscription(
+                _KINDS[spec.kind],
+                spec.topic,
+                lambda message, spec=spec: self._on_measured(spec, message),
+                reliable,
+            )
         self.create_subscription(Float64, "speed", self._on_speed, INPUT_DEPTH)
         self.create_subscription(UInt8, "track_class", self._on_class, INPUT_DEPTH)
         self.sent: Counter = Counter()  # messages published per topic (diagnostics excluded)
@@ -217,6 +280,49 @@ class RideMonitorNode(Node):
             f"unknown parameter {', '.join(named)}; this node declares: "
             f"{', '.join(sorted(declared))}"
         )
+
+    def _declare_measured(self) -> dict[str, MeasuredInput]:
+        """Declare every measured channel's parameters; channel -> MeasuredInput."""
+        text = self.get_parameter("measured_channels").value
+        names = [c.strip() for c in text.split(",") if c.strip()]
+        inputs = {}
+        for name in names:
+            values = {}
+            for key, (default, description) in _measured_defaults(name).items():
+                parameter = self.declare_parameter(
+                    f"measured.{name}.{key}",
+                    default,
+                    ParameterDescriptor(description=description, read_only=True),
+                )
+                values[key] = parameter.value
+            inputs[name] = MeasuredInput(
+                channel=name,
+                topic=values["topic"],
+                kind=values["kind"],
+                frame_id=values["frame_id"],
+                sample_rate_hz=float(values["sample_rate_hz"]),
+                full_scale_mps2=float(values["full_scale_mps2"]) or None,
+                noise_psd=float(values["noise_psd"]),
+                gravity_mps2=float(values["gravity_mps2"]),
+            )
+        return inputs
+
+    def _build_observation(self) -> Observation | None:
+        """The measured side (None without measured channels): the predictor's gains."""
+        if not self.measured_inputs:
+            return None
+        missing = [c for c in self.measured_inputs if c not in self.predictor.config.channels]
+        if missing:
+            raise ValueError(
+                f"measured channels {missing} are not among the predictor's channels "
+                f"{list(self.predictor.config.channels)}: add them to 'channels'"
+            )
+        settings = observer_settings(
+            self.measured_inputs,
+            sections=SectionOptions(section_length_m=self.get_parameter("section_length_m").value),
+            estimator=EstimatorOptions(spectrum=self.get_parameter("reference_spectrum").value),
+        )
+        return Observation(settings, self.predictor.unit_gains, self.params)
 
     def _build_predictor(self) -> Predictor:
         path = self.get_parameter("params_file").value
@@ -314,6 +420,31 @@ class RideMonitorNode(Node):
         with self._lock:
             now = self._now_s()
             self._act(now, self.monitor.on_speed(now, message.data))
+            if self.observation is not None:
+                self._observed(now, self.observation.on_speed(now, message.data))
+
+    def _on_measured(self, spec: MeasuredInput, message) -> None:
+        with self._lock:
+            self.measured_taken[spec.channel] += 1
+            try:
+                start, rate, values = samples_of(message, spec)
+            except InputRejected as error:
+                self.observation.reject(spec.channel, error.reason)
+                self.get_logger().warning(str(error), throttle_duration_sec=5.0)
+                return
+            estimates = self.observation.on_samples(spec.channel, start, rate, values)
+            self._observed(self._now_s(), estimates)
+
+    def _observed(self, now: float, estimates) -> None:
+        """Publish each section estimated now; its class is the predictions' class while
+        no class input is present."""
+        for estimate in estimates:
+            self.last_estimate = estimate
+            for topic, (dims, values) in section_arrays(estimate, self.get_name()).items():
+                self._publish(self.measured_pubs[topic], messages.table_message(dims, values))
+            self._act(
+                now, self.monitor.on_estimated_class(now, estimate.roughness.most_probable_class)
+            )
 
     def _on_class(self, message: UInt8) -> None:
         with self._lock:

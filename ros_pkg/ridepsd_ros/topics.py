@@ -8,11 +8,21 @@ from ridepsd.model.channels import CHANNELS
 
 __all__ = [
     "ARRAY",
+    "BAND_COLUMNS",
+    "DEVIATION_COLUMNS",
+    "FAULT_KEYS",
     "FLOAT64",
     "FREQUENCY_LABEL",
+    "ROUGHNESS_KEYS",
     "UINT8",
+    "deviation_topic",
+    "fault_topic",
+    "measured_input_topic",
+    "measured_output_topics",
+    "measured_psd_topic",
     "output_topics",
     "psd_label",
+    "roughness_topic",
     "std_label",
     "unloading_label",
 ]
@@ -50,3 +60,67 @@ def std_label(channels) -> str:
 def unloading_label(wheels) -> str:
     """Label of the expected-unloading array: the wheels in order."""
     return "expected peak dP/P0: " + ",".join(wheels)
+
+
+# ---- measured accelerations ---------------------------------------------------------
+# columns of the per-band arrays and keys of the per-section arrays (the labels say them)
+BAND_COLUMNS = (
+    "centre_hz",
+    "lower_hz",
+    "upper_hz",
+    "measured",
+    "measured_low",
+    "measured_high",
+    "predicted_configured",
+    "predicted_estimated",
+    "dof",
+)
+DEVIATION_COLUMNS = ("centre_hz", "ratio", "ratio_low", "ratio_high", "deviates")
+ROUGHNESS_KEYS = (
+    "section",
+    "start_m",
+    "end_m",
+    "speed_mps",
+    "a_v",
+    "a_v_low_95",
+    "a_v_high_95",
+    "db",
+    "most_probable_class",
+    *[f"p_class_{c}" for c in range(1, 7)],
+    "bands",
+)
+FAULT_KEYS = ("section", "fault", "p_value", "excluded_channels")
+
+
+def measured_input_topic(channel: str) -> str:
+    """Default topic of a measured channel (relative: remappable, under the namespace)."""
+    return f"measured/{channel}"
+
+
+def measured_psd_topic(node_name: str, channel: str) -> str:
+    return f"/{node_name}/measured/psd/{channel}"
+
+
+def deviation_topic(node_name: str, channel: str) -> str:
+    return f"/{node_name}/measured/deviation/{channel}"
+
+
+def roughness_topic(node_name: str) -> str:
+    return f"/{node_name}/track_roughness"
+
+
+def fault_topic(node_name: str) -> str:
+    return f"/{node_name}/vehicle_fault"
+
+
+def measured_output_topics(channels, node_name: str = "ride_monitor") -> dict[str, str]:
+    """Every per-section topic of the node (name -> type), in publication order."""
+    return {
+        **{
+            topic: ARRAY
+            for c in channels
+            for topic in (measured_psd_topic(node_name, c), deviation_topic(node_name, c))
+        },
+        roughness_topic(node_name): ARRAY,
+        fault_topic(node_name): ARRAY,
+    }

@@ -24,7 +24,7 @@ from ridepsd.estimation.records import read_csv, write_csv
 from ridepsd.estimation.roughness import EstimatorOptions, calibrate
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
-from ridepsd.estimation.synthesis import RouteSection, Truth, synthesize_route
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, Truth, synthesize_route
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.model.params import load_parameters, monitor_parameters
 from ridepsd.online.cache import cache_key
@@ -36,13 +36,12 @@ __all__ = ["add_commands", "run_estimate", "run_synthesize"]
 # through classes 6..2 and values between them (A_v multiples of fra4's 0.5376)
 DEFAULT_ROUTE_SPEEDS_KMH = (80.0, 120.0, 160.0, 200.0)
 DEFAULT_ROUTE_THETAS = (0.4, 0.7, 1.0, 1.5, 1.9)
-DEFAULT_NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "bogie2_acc": 1e-6, "wheel1_acc": 1e-4}
 
 
 def _noise(text: str | None) -> dict:
     """``name=psd,name=psd`` -> dict; '' -> {}; None -> the defaults."""
     if text is None:
-        return dict(DEFAULT_NOISE)
+        return dict(DEFAULT_NOISE_PSD)
     out = {}
     for item in filter(None, text.split(",")):
         name, _, value = item.partition("=")

@@ -31,9 +31,14 @@ from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.model.spectra import roughness_class, spectrum_by_name
 
-__all__ = ["RouteSection", "Truth", "random_route", "synthesize_route"]
+__all__ = ["DEFAULT_NOISE_PSD", "RouteSection", "Truth", "random_route", "synthesize_route"]
 
 PAD = 32
+
+
+# white noise floors of the synthetic sensors, (m/s²)²/Hz: a good MEMS car-body sensor,
+# bogie and axle-box piezo accelerometers (the defaults of the generator and the node)
+DEFAULT_NOISE_PSD = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "bogie2_acc": 1e-6, "wheel1_acc": 1e-4}
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,9 @@ Rules, in the order they are applied to every message:
      change is kept pending and published by the next message or :meth:`poll` after
      the interval);
    - ``publish``: otherwise.
-3. :meth:`stale` is true when no accepted input arrived for ``input_timeout_s``.
+3. With measured accelerations, :meth:`on_estimated_class` gives the class estimated for
+   a section; it is the current class as long as no class message has been accepted.
+4. :meth:`stale` is true when no accepted input arrived for ``input_timeout_s``.
 """
 
 from __future__ import annotations
@@ -107,6 +109,7 @@ class Monitor:
     track_class: int | None = None
     last_input_s: float | None = None
     published: tuple[float, int, float] | None = None  # (speed, class, time)
+    class_from_input: bool = False  # a track-class message was accepted
     counts: Counter = field(default_factory=Counter)
 
     def on_speed(self, time_s: float, speed_mps: float) -> Decision:
@@ -139,7 +142,20 @@ class Monitor:
         ):
             return self._reject("class_out_of_range", f"track class {track_class!r} is not 1..6")
         self.track_class = int(track_class)
+        self.class_from_input = True
         self.last_input_s = time_s
+        return self._decide(time_s)
+
+    def on_estimated_class(self, time_s: float, track_class: int) -> Decision:
+        """The most probable class estimated from measured accelerations at ``time_s``:
+        the class predictions use while no track-class message has been accepted (a
+        class input, once there, always wins: ``ignored``)."""
+        self.counts["class_estimates"] += 1
+        if self.class_from_input:
+            return Decision("ignored", reason="a track-class input is present")
+        if not 1 <= int(track_class) <= 6:
+            return self._reject("class_out_of_range", f"track class {track_class!r} is not 1..6")
+        self.track_class = int(track_class)
         return self._decide(time_s)
 
     def poll(self, time_s: float) -> Decision:

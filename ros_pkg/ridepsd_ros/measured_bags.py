@@ -1,0 +1,278 @@
+"""Bags with measured accelerations: writing them from a measured record, reading their
+inputs, and analysing them offline (rosbags; no running ROS graph needed).
+
+- :func:`write_measured_bag` turns a :class:`~ridepsd.estimation.records.MeasuredRecord`
+  (e.g. from the seeded generator, :mod:`ridepsd.estimation.synthesis`) into a rosbag2
+  MCAP bag as a train's data logger records it: ``/speed`` (Float64, 10 Hz) and per channel
+  ``/measured/<channel>`` as ``sensor_msgs/Imu`` per sample (car body, decimated to the
+  sensor's rate) or as batches (:mod:`ridepsd_ros.measured`), with ``truth.json`` beside.
+- :func:`read_measured_inputs` finds a bag's measured topics and their sensors (kind,
+  frame, rate from the messages).
+- :func:`observe_bag` runs the node's observation (:class:`ridepsd.online.observer.Observation`)
+  on a bag's messages in bag order: the same estimates the live node publishes.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import scipy.signal
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from ridepsd.estimation.records import MeasuredRecord
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
+from ridepsd.model.channels import MEASURABLE_CHANNELS
+from ridepsd.online.observer import Observation
+
+from .bags import START_NS, TYPESTORE, BagError, read_messages
+from .measured import BATCH, GRAVITY_MPS2, IMU, InputRejected, MeasuredInput, samples_of
+from .topics import FLOAT64, UINT8
+
+__all__ = [
+    "DEMO_SENSORS",
+    "demo_inputs",
+    "observe_bag",
+    "read_measured_inputs",
+    "write_measured_bag",
+    "write_measured_demo_bags",
+]
+
+# the bundled bags' sensors: car body IMU at 256 Hz per sample, bogie and axle box batched
+# at 2048 Hz (name -> kind, rate Hz, full scale m/s² or None)
+DEMO_SENSORS = {
+    "body_acc": ("imu", 256.0, None),
+    "bogie1_acc": ("batch", 2048.0, 200.0),
+    "wheel1_acc": ("batch", 2048.0, 1000.0),
+}
+BATCH_S = 0.125  # seconds of samples per batch message
+SPEED_RATE_HZ = 10.0
+SPEED_TAIL_S = 2.5
+
+
+def write_measured_bag(
+    path,
+    record: MeasuredRecord,
+    inputs: dict,
+    *,
+    truth: dict | None = None,
+    class_messages: list[tuple[float, int]] = (),
+) -> Path:
+    """Write ``record`` as a bag at ``path`` (replaced if present).
+
+    ``inputs``: channel -> :class:`~ridepsd_ros.measured.MeasuredInput` (its rate must
+    divide the record's: the channel is decimated with a zero-phase FIR filter). The bag
+    time of a sample message is its last sample's time (when a logger has it); stamps
+    start at the bags' fixed epoch. ``truth`` is written as ``truth.json`` beside.
+    """
+    path = Path(path)
+    if path.exists():
+        shutil.rmtree(path)
+    Float64, UInt8 = TYPESTORE.types[FLOAT64], TYPESTORE.types[UINT8]
+    types = TYPESTORE.types
+    Header, Time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    Quaternion, Vector3 = types["geometry_msgs/msg/Quaternion"], types["geometry_msgs/msg/Vector3"]
+    Imu, Scan = types[IMU], types[BATCH]
+    unknown = np.zeros(9)
+    unknown[0] = -1.0  # REP 145: no orientation / angular rate from this sensor
+
+    def header(time_s: float, frame: str):
+        sec, nanosec = divmod(START_NS + round(time_s * 1e9), 1_000_000_000)
+        return Header(stamp=Time(sec=int(sec), nanosec=int(nanosec)), frame_id=frame)
+
+    events = []  # (bag time s, order, topic, cdr)
+    t_end = record.start_s + record.n_samples / record.sample_rate_hz
+    # the logger keeps logging the speed SPEED_TAIL_S after the accelerometers stop: the
+    # last section closes (the channels stopped) as it would on a train
+    for t in np.arange(record.start_s, t_end + SPEED_TAIL_S, 1.0 / SPEED_RATE_HZ):
+        speed = float(np.interp(t, record.time_s, record.speed_mps))
+        events.append((t, 0, "/speed", TYPESTORE.serialize_cdr(Float64(data=speed), FLOAT64)))
+    for t, value in class_messages:
+        cdr = TYPESTORE.serialize_cdr(UInt8(data=np.uint8(value)), UINT8)
+        events.append((t, 1, "/track_class", cdr))
+    for order, (name, spec) in enumerate(inputs.items(), start=2):
+        factor = record.sample_rate_hz / spec.sample_rate_hz
+        if abs(factor - round(factor)) > 1e-9:
+            raise ValueError(f"{name}: {spec.sample_rate_hz} Hz does not divide the record's rate")
+        x = record.channels[name]
+        if round(factor) > 1:
+            x = scipy.signal.decimate(x, round(factor), ftype="fir", zero_phase=True)
+        times = record.start_s + np.arange(x.size) / spec.sample_rate_hz
+        if spec.kind == "imu":
+            for t, value in zip(times, x, strict=True):
+                message = Imu(
+                    header=header(t, spec.frame_id),
+                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                    orientation_covariance=unknown,
+                    angular_velocity=Vector3(x=0.0, y=0.0, z=0.0),
+                    angular_velocity_covariance=unknown,
+                    linear_acceleration=Vector3(x=0.0, y=0.0, z=float(value) + spec.gravity_mps2),
+                    linear_acceleration_covariance=np.zeros(9),
+                )
+                events.append((t, order, spec.topic, TYPESTORE.serialize_cdr(message, IMU)))
+            continue
+        n = round(BATCH_S * spec.sample_rate_hz)
+        full_scale = spec.full_scale_mps2 or 0.0
+        for i in range(0, x.size, n):
+            chunk = x[i : i + n].astype(np.float32)
+            message = Scan(
+                header=header(times[i], spec.frame_id),
+                angle_min=0.0,
+                angle_max=0.0,
+                angle_increment=0.0,
+                time_increment=1.0 / spec.sample_rate_hz,
+                scan_time=chunk.size / spec.sample_rate_hz,
+                range_min=-full_scale,
+                range_max=full_scale,
+                ranges=chunk,
+                intensities=np.zeros(0, dtype=np.float32),
+            )
+            t_last = times[min(i + n, x.size) - 1]
+            events.append((t_last, order, spec.topic, TYPESTORE.serialize_cdr(message, BATCH)))
+    events.sort(key=lambda e: (e[0], e[1]))
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {"/speed": writer.add_connection("/speed", FLOAT64, typestore=TYPESTORE)}
+        if class_messages:
+            connections["/track_class"] = writer.add_connection(
+                "/track_class", UINT8, typestore=TYPESTORE
+            )
+        for spec in inputs.values():
+            connections[spec.topic] = writer.add_connection(
+                spec.topic, spec.msgtype, typestore=TYPESTORE
+            )
+        for t, _, topic, cdr in events:
+            writer.write(connections[topic], START_NS + round(t * 1e9), cdr)
+    if truth is not None:
+        (path / "truth.json").write_text(json.dumps(truth, indent=1))
+    return path
+
+
+def read_measured_inputs(path, messages=None) -> dict:
+    """The measured channels of a bag: channel -> MeasuredInput, from its topics named
+    ``/measured/<channel>`` of type Imu or LaserScan (frame from the first message, rate
+    from ``time_increment`` or the Imu stamps, noise floors the generator's defaults).
+    An empty dict when the bag has none."""
+    bag = messages or read_messages(path)
+    kinds = {IMU: "imu", BATCH: "batch"}
+    out = {}
+    for topic, msgtype in bag.types.items():
+        name = topic.rsplit("/", 1)[-1]
+        if not topic.startswith("/measured/") or msgtype not in kinds:
+            continue
+        if name not in MEASURABLE_CHANNELS:
+            raise BagError(f"{path}: {topic}: {name!r} is not a measurable channel")
+        first = [m for m in bag.messages if m[0] == topic][:200]
+        decoded = [TYPESTORE.deserialize_cdr(m[3], msgtype) for m in first]
+        if kinds[msgtype] == "batch":
+            rate = round(1.0 / float(decoded[0].time_increment), 3)
+            full_scale = float(decoded[0].range_max) or None
+        else:
+            stamps = [d.header.stamp.sec + d.header.stamp.nanosec * 1e-9 for d in decoded]
+            if len(stamps) < 2:
+                raise BagError(f"{path}: {topic} holds too few messages to find its rate")
+            rate = round(float((len(stamps) - 1) / (stamps[-1] - stamps[0])), 3)
+            full_scale = None
+        out[name] = MeasuredInput(
+            channel=name,
+            topic=topic,
+            kind=kinds[msgtype],
+            frame_id=decoded[0].header.frame_id,
+            sample_rate_hz=rate,
+            full_scale_mps2=full_scale,
+            noise_psd=DEFAULT_NOISE_PSD.get(name, 0.0),
+            gravity_mps2=GRAVITY_MPS2,
+        )
+    return dict(sorted(out.items(), key=lambda item: MEASURABLE_CHANNELS.index(item[0])))
+
+
+def observe_bag(path, inputs: dict, observation: Observation, *, on_estimate=None):
+    """Feed a bag's speed and measured messages, in bag order, to ``observation`` (speed
+    at its bag time, samples at their stamps, exactly as the node takes them); returns the
+    section estimates. ``on_estimate(stamp_ns, estimate)`` is called for each as it comes.
+    """
+    by_topic = {spec.topic: spec for spec in inputs.values()}
+    estimates = []
+    for topic, msgtype, stamp, raw in read_messages(path).messages:
+        if topic == "/speed":
+            found = observation.on_speed(stamp * 1e-9, TYPESTORE.deserialize_cdr(raw, FLOAT64).data)
+        elif topic in by_topic:
+            spec = by_topic[topic]
+            try:
+                start, rate, values = samples_of(TYPESTORE.deserialize_cdr(raw, msgtype), spec)
+            except InputRejected as error:
+                observation.reject(spec.channel, error.reason)
+                continue
+            found = observation.on_samples(spec.channel, start, rate, values)
+        else:
+            continue
+        for estimate in found:
+            estimates.append(estimate)
+            if on_estimate is not None:
+                on_estimate(stamp, estimate)
+    return estimates
+
+
+# the bundled measured bags: 6 sections of 200 m at 160 km/h, then 6 at 120 km/h, the
+# roughness changing every 400 m (A_v multiples of fra4's), between and inside classes
+DEMO_SPEEDS_KMH = (160.0, 120.0)
+DEMO_THETAS = (0.5, 0.5, 1.6, 1.6, 1.0, 1.0, 2.2, 2.2, 0.7, 0.7, 1.2, 1.2)
+DEMO_SEEDS = {"measured_healthy": 11, "measured_damper": 12}
+
+
+def demo_inputs() -> dict:
+    """The bundled bags' inputs (:data:`DEMO_SENSORS`): channel -> MeasuredInput."""
+    from .topics import measured_input_topic
+
+    return {
+        name: MeasuredInput(
+            channel=name,
+            topic="/" + measured_input_topic(name),
+            kind=kind,
+            frame_id=name,
+            sample_rate_hz=rate,
+            full_scale_mps2=full_scale,
+            noise_psd=DEFAULT_NOISE_PSD[name],
+        )
+        for name, (kind, rate, full_scale) in DEMO_SENSORS.items()
+    }
+
+
+def write_measured_demo_bags(directory, params=None) -> list[Path]:
+    """Write ``measured_healthy`` and ``measured_damper`` (secondary damping halved in the
+    simulated vehicle only) into ``directory``: statistics-tier records through the moving
+    model (:func:`ridepsd.estimation.synthesis.synthesize_route`), seeded."""
+    from ridepsd.estimation.models import moving_gains
+    from ridepsd.estimation.synthesis import RouteSection, synthesize_route
+    from ridepsd.model.params import monitor_parameters
+
+    params = params or monitor_parameters()
+    route = [
+        RouteSection(v / 3.6, DEMO_THETAS[6 * k + i])
+        for k, v in enumerate(DEMO_SPEEDS_KMH)
+        for i in range(6)
+    ]
+    inputs = demo_inputs()
+    written = []
+    for name, seed in DEMO_SEEDS.items():
+        factor = 0.5 if name == "measured_damper" else 1.0
+        damping = params.vehicle.secondary_damping_ns_per_m * factor
+        vehicle = params.replace(vehicle__secondary_damping_ns_per_m=damping)
+        record, truth = synthesize_route(
+            route,
+            moving_gains(vehicle),
+            channels=tuple(inputs),
+            noise_psd={c: i.noise_psd for c, i in inputs.items()},
+            seed=seed,
+        )
+        document = {
+            **truth.to_dict(),
+            "fault": factor != 1.0,
+            "tier": "statistics",
+            "model": "moving",
+            "secondary_damping_factor": factor,
+            "seed": seed,
+        }
+        written.append(write_measured_bag(Path(directory) / name, record, inputs, truth=document))
+    return written
