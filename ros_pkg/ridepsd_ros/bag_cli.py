@@ -30,7 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     route_warnings(lambda text: print(f"ridepsd-bag: warning: {text}", file=sys.stderr))
     parser = argparse.ArgumentParser(prog="ridepsd bag", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
-    generate = commands.add_parser("generate", help="write the demo bags run_a and awkward_b")
+    generate = commands.add_parser(
+        "generate",
+        help="write the demo bags run_a, awkward_b, measured_healthy and measured_damper",
+    )
     generate.add_argument("directory")
     analyze = commands.add_parser("analyze", help="run a bag through the node's logic offline")
     analyze.add_argument("in_bag")
@@ -62,7 +65,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in ("play", "record"):
             return _live(args, ros_args)
         if args.command == "generate":
-            for path in write_demo_bags(args.directory):
+            from .measured_bags import write_measured_demo_bags
+
+            for path in write_demo_bags(args.directory) + write_measured_demo_bags(args.directory):
                 print(f"wrote {path}")
             return 0
         from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh

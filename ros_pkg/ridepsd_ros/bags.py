@@ -26,11 +26,13 @@ from ridepsd.indicators.ride import COMFORT_TOPICS
 from ridepsd.model.spectra import spectrum_for_class
 from ridepsd.online.monitor import Monitor, MonitorSettings
 
+from .measured import InputRejected, samples_of, section_arrays
 from .topics import (
     ARRAY,
     FLOAT64,
     FREQUENCY_LABEL,
     UINT8,
+    measured_output_topics,
     output_topics,
     psd_label,
     std_label,
@@ -155,6 +157,8 @@ class Analysis:
     counts: dict = field(default_factory=dict)
     replay: dict = field(default_factory=dict)
     damage: str | None = None  # a truncated input bag: where it ended
+    estimates: list = field(default_factory=list)  # measured sections (SectionEstimate)
+    measured_counts: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -277,7 +281,8 @@ class BagInputs:
 
 
 def read_inputs(path: str | Path, speed_topic="/speed", class_topic="/track_class") -> BagInputs:
-    """Read and check a bag's inputs (fast: call it before any long precompute).
+    """Read and check a bag's inputs (fast: call it before any long precompute); the
+    class topic may be absent (a bag of measured accelerations).
 
     Raises :class:`BagError` naming the problem: not a bag, a topic missing or of the
     wrong type, a message that does not decode.
@@ -286,6 +291,8 @@ def read_inputs(path: str | Path, speed_topic="/speed", class_topic="/track_clas
     bag = read_messages(path, topics={speed_topic, class_topic})
     for topic, wanted in ((speed_topic, FLOAT64), (class_topic, UINT8)):
         if topic not in bag.types:
+            if topic == class_topic:
+                continue  # optional: with measured channels the class is estimated
             raise BagError(f"{path}: topic {topic!r} is missing; the bag has {sorted(bag.types)}")
         if bag.types[topic] != wanted:
             raise BagError(f"{path}: topic {topic!r} is {bag.types[topic]}, expected {wanted}")
@@ -299,6 +306,22 @@ def read_inputs(path: str | Path, speed_topic="/speed", class_topic="/track_clas
     return BagInputs(path, events, bag.damage)
 
 
+def _all_events(path: Path, speed_topic: str, class_topic: str, measured: dict) -> list:
+    """Speed, class and measured messages of a bag in bag order: (stamp ns, kind, value),
+    the measured value being (MeasuredInput, decoded message)."""
+    by_topic = {spec.topic: spec for spec in measured.values()}
+    events = []
+    for topic, msgtype, stamp, raw in read_messages(path).messages:
+        if topic == speed_topic:
+            events.append((stamp, "speed", TYPESTORE.deserialize_cdr(raw, msgtype).data))
+        elif topic == class_topic:
+            events.append((stamp, "class", TYPESTORE.deserialize_cdr(raw, msgtype).data))
+        elif topic in by_topic:
+            message = TYPESTORE.deserialize_cdr(raw, msgtype)
+            events.append((stamp, "measured", (by_topic[topic], message)))
+    return events
+
+
 def analyze_bag(
     in_bag: str | Path,
     out_bag: str | Path,
@@ -309,8 +332,16 @@ def analyze_bag(
     class_topic: str = "/track_class",
     node_name: str = "ride_monitor",
     inputs: BagInputs | None = None,
+    observation=None,
+    measured: dict | None = None,
 ) -> Analysis:
     """Analyse a bag's inputs offline and write the node's outputs (see module docstring).
+
+    With ``measured`` (channel -> :class:`~ridepsd_ros.measured.MeasuredInput`) and an
+    ``observation`` (:class:`ridepsd.online.observer.Observation`), the bag's measured
+    messages are observed too, exactly as the node takes them: every section estimate is
+    written to the node's per-section topics and its class becomes the predictions' class
+    while there is no class input (:attr:`Analysis.estimates`).
 
     The output bag is written under ``<out_bag>.partial`` and renamed at the end: a
     failed analysis leaves no output bag behind. Also writes ``<out_bag>.csv`` (one row
@@ -320,6 +351,9 @@ def analyze_bag(
     in_bag, out_bag = Path(in_bag), Path(out_bag)
     inputs = inputs or read_inputs(in_bag, speed_topic, class_topic)
     events = inputs.events
+    measured = measured if observation is not None else None
+    if measured:
+        events = _all_events(in_bag, speed_topic, class_topic, measured)
     settings = settings or MonitorSettings(
         grid_mps=(float(predictor.speeds_mps[0]), float(predictor.speeds_mps[-1]))
     )
@@ -338,16 +372,29 @@ def analyze_bag(
     Dim = TYPESTORE.types["std_msgs/msg/MultiArrayDimension"]
     Float64 = TYPESTORE.types[FLOAT64]
 
-    def array(values, label):
+    def table(dims, values):
         values = np.ascontiguousarray(values, dtype=np.float64)
-        layout = Layout(dim=[Dim(label=label, size=values.size, stride=values.size)], data_offset=0)
+        sizes = [size for _, size in dims]
+        layout = Layout(
+            dim=[
+                Dim(label=label, size=size, stride=int(np.prod(sizes[k:])))
+                for k, (label, size) in enumerate(dims)
+            ],
+            data_offset=0,
+        )
         return TYPESTORE.serialize_cdr(Array(layout=layout, data=values), ARRAY)
+
+    def array(values, label):
+        return table([(label, np.size(values))], values)
 
     with Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         base = f"/{node_name}"
         connection = {
             topic: writer.add_connection(topic, msgtype, typestore=TYPESTORE)
-            for topic, msgtype in output_topics(channels, node_name).items()
+            for topic, msgtype in {
+                **output_topics(channels, node_name),
+                **(measured_output_topics(measured, node_name) if measured else {}),
+            }.items()
         }
         frequencies = connection[f"{base}/frequencies"]
         psd = {c: connection[f"{base}/psd/{c}"] for c in channels}
@@ -357,14 +404,24 @@ def analyze_bag(
         unloading = connection[f"{base}/comfort/unloading_ratio_peak"]
         first_stamp = events[0][0] if events else START_NS
         writer.write(frequencies, first_stamp, array(predictor.frequencies_hz, FREQUENCY_LABEL))
-        for stamp, kind, value in events:
+
+        def publish(stamp, decision):
+            if decision.publish:
+                predict(stamp, decision)
+
+        def observed(stamp, clock_s, estimates):
+            """As the node: outputs stamped with the causing message, the monitor at the
+            node's clock (the bag time of the last speed or class message: the replay
+            publishes /clock before those only)."""
+            for estimate in estimates:
+                analysis.estimates.append(estimate)
+                for topic, (dims, values) in section_arrays(estimate, node_name).items():
+                    writer.write(connection[topic], stamp, table(dims, values))
+                cls = estimate.roughness.most_probable_class
+                publish(stamp, monitor.on_estimated_class(clock_s, cls))
+
+        def predict(stamp, decision):
             time_s = stamp * 1e-9
-            if kind == "speed":
-                decision = monitor.on_speed(time_s, float(value))
-            else:
-                decision = monitor.on_class(time_s, int(value))
-            if not decision.publish:
-                continue
             result = predictor.query(
                 decision.speed_mps, spectrum_for_class(spectrum_family, decision.track_class)
             )
@@ -394,7 +451,30 @@ def analyze_bag(
                     "unloading_ratio_peak": max(peaks.values(), default=None),
                 }
             )
+
+        clock_s = 0.0
+        for stamp, kind, value in events:
+            time_s = stamp * 1e-9
+            if kind == "speed":
+                clock_s = time_s
+                publish(stamp, monitor.on_speed(time_s, float(value)))
+                if measured:
+                    observed(stamp, clock_s, observation.on_speed(time_s, float(value)))
+            elif kind == "class":
+                clock_s = time_s
+                publish(stamp, monitor.on_class(time_s, int(value)))
+            else:
+                spec, message = value
+                try:
+                    start, rate, samples = samples_of(message, spec)
+                except InputRejected as error:
+                    observation.reject(spec.channel, error.reason)
+                    continue
+                found = observation.on_samples(spec.channel, start, rate, samples)
+                observed(stamp, clock_s, found)
     analysis.counts = dict(sorted(monitor.counts.items()))
+    if measured:
+        analysis.measured_counts = dict(sorted(observation.counts.items()))
     analysis.damage = inputs.damage
     partial.rename(out_bag)
     _write_summary(out_bag, analysis, channels)

@@ -28,18 +28,37 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ridepsd.errors import route_warnings
+from ridepsd.estimation.route import RouteEstimate
+from ridepsd.estimation.synthesis import Truth
 from ridepsd.model.params import monitor_parameters
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
+from .measured_bags import read_measured_inputs
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
-from .topics import FLOAT64, output_topics
+from .topics import FLOAT64, measured_output_topics, output_topics, roughness_topic
 
 __all__ = ["main", "run"]
 
 _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _SUMMARY = ("body_acc", "bogie1_acc", "wheel1_force", "sleeper1_acc")
+
+
+def _measured_parameters(inputs: dict) -> list[Parameter]:
+    """Node parameters for a bag's measured channels (:func:`read_measured_inputs`)."""
+    out = [Parameter("measured_channels", value=",".join(inputs))]
+    for name, spec in inputs.items():
+        values = {
+            "topic": spec.topic,
+            "kind": spec.kind,
+            "frame_id": spec.frame_id,
+            "sample_rate_hz": spec.sample_rate_hz,
+            "full_scale_mps2": spec.full_scale_mps2 or 0.0,
+            "noise_psd": spec.noise_psd,
+        }
+        out += [Parameter(f"measured.{name}.{key}", value=v) for key, v in values.items()]
+    return out
 
 
 def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) -> Analysis:
@@ -57,6 +76,12 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     until they are ready, so the first update comes after a few speeds rather than after
     the whole grid, and nothing is published differently from offline analysis.
 
+    A bag with measured accelerations (``/measured/<channel>``) is observed too: the node
+    estimates every section, one line per section is printed, and ``out_dir/estimate``
+    receives ``sections.json``/``.csv``, ``roughness.png`` (along the route, with the truth
+    from the bag's ``truth.json`` when there is one) and ``bands.png``; the estimates are
+    in :attr:`Analysis.estimates`.
+
     Writes ``out_dir/outputs`` (MCAP bag of the node's topics) and ``out_dir/std.png``.
     """
     stream = stream or sys.stdout
@@ -65,9 +90,11 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     context = rclpy.Context()
     rclpy.init(context=context)
     analysis = Analysis()
+    measured = read_measured_inputs(bag)
     overrides = [
         Parameter("use_sim_time", value=True),
         Parameter("precompute_jobs", value=os.cpu_count() or 1),
+        *(_measured_parameters(measured) if measured else []),
     ]
     started = time.perf_counter()
     try:
@@ -78,6 +105,7 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         per_update = {
             t: m for t, m in output_topics(channels).items() if not t.endswith("/frequencies")
         }
+        per_update.update(measured_output_topics(measured))
         outputs = {**per_update, "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
         executor = SingleThreadedExecutor(context=context)
         player = None  # the recorder stamps with the bag time of the input being handled
@@ -88,6 +116,23 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         received = {"std": 0, "sperling": [], "unloading": []}
         first_update_s = []  # wall time from the start to the first printed update
         inputs = ("/speed", "/track_class")
+        measured_topics = {spec.topic: name for name, spec in measured.items()}
+        estimates = []
+
+        def on_roughness(message: Float64MultiArray) -> None:
+            estimate = node.last_estimate  # lock-step: the section just published
+            estimates.append(estimate)
+            r, s = estimate.roughness, estimate.section
+            low, high = r.intervals[0.95]
+            best = r.most_probable_class
+            stream.write(
+                f"section {s.index:3d} {s.start_m / 1e3:6.2f}-{s.end_m / 1e3:.2f} km "
+                f"{3.6 * s.speed_mps:6.1f} km/h  A_v {r.a_v:.3f} [{low:.3f}, {high:.3f}] "
+                f"class {best} (p {r.class_probabilities[best]:.2f})"
+                + ("  VEHICLE FAULT" if estimate.fault else "")
+                + "\n"
+            )
+
         first_input = None
 
         def on_std(message: Float64MultiArray) -> None:
@@ -114,6 +159,10 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
             )
 
         listener.create_subscription(Float64MultiArray, "/ride_monitor/std", on_std, 100)
+        if measured:
+            listener.create_subscription(
+                Float64MultiArray, roughness_topic(node.get_name()), on_roughness, 100
+            )
         listener.create_subscription(
             Float64,
             "/ride_monitor/comfort/sperling_wz",
@@ -132,6 +181,10 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
             sent = node.sent
             return (
                 node.inputs_handled >= sum(player.sent[t] for t in inputs)
+                and all(
+                    node.measured_taken[c] >= player.sent[t] for t, c in measured_topics.items()
+                )
+                and len(estimates) >= sent[roughness_topic(node.get_name())]
                 and all(recorder.received[t] >= sent[t] for t in recorded)
                 and received["std"] >= sent["/ride_monitor/std"]
                 and len(received["sperling"]) >= sent["/ride_monitor/comfort/sperling_wz"]
@@ -171,7 +224,13 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         lock_step = LockStep(
             executor, clocks=[node.get_clock()], settled=settled, before=speeds_ready
         )
-        player = BagPlayer(bag, rate=rate, lock_step=lock_step, context=context)
+        player = BagPlayer(
+            bag,
+            rate=rate,
+            lock_step=lock_step,
+            clock_topics=set(inputs) if measured else None,
+            context=context,
+        )
         stamps = [stamp for topic, _, stamp, _ in player.messages if topic in inputs]
         first_input = (stamps[0] if stamps else player.start_stamp) * 1e-9
         for member in (node, recorder, player, listener):
@@ -193,6 +252,10 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         ):
             row["sperling_wz"], row["unloading_ratio_peak"] = wz, peak
         analysis.counts = dict(sorted(node.monitor.counts.items()))
+        if node.observation is not None:
+            analysis.measured_counts = dict(sorted(node.observation.counts.items()))
+            analysis.estimates = estimates
+            options = node.observation.settings.estimator
         analysis.replay = {
             "first_update_s": first_update_s[0] if first_update_s else None,
             "messages": player.published,
@@ -208,7 +271,39 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     finally:
         rclpy.shutdown(context=context)
     plot_analysis(analysis, out_dir / "std.png")
+    if analysis.estimates:
+        route = RouteEstimate(tuple(analysis.estimates), options, {})
+        estimate_dir = out_dir / "estimate"
+        route.write(estimate_dir)
+        truth_path = Path(bag) / "truth.json"
+        truth = Truth.read(truth_path) if truth_path.is_file() else None
+        route.plot(estimate_dir / "roughness.png", truth=truth)
+        route.plot_bands(route.most_deviating(), estimate_dir / "bands.png")
     return analysis
+
+
+def _estimate_summary(analysis: Analysis, bag: Path) -> str:
+    """One paragraph: sections, faults, and against the bag's truth when it has one."""
+    estimates = analysis.estimates
+    faults = sum(e.fault for e in estimates)
+    text = f"{len(estimates)} sections estimated, {faults} with a vehicle-fault flag"
+    truth_path = bag / "truth.json"
+    if truth_path.is_file():
+        truth = Truth.read(truth_path)
+        inside = classes = 0
+        for e in estimates:
+            k = e.section.index
+            if k >= truth.a_v.size:
+                continue
+            low, high = e.roughness.intervals[0.95]
+            inside += bool(low <= truth.a_v[k] <= high)
+            classes += e.roughness.most_probable_class == truth.true_class[k]
+        text += (
+            f"; against the truth: A_v inside the 95 % interval in {inside} of "
+            f"{len(estimates)}, class right in {classes}, the vehicle "
+            f"{'faulty' if truth.fault else 'healthy'}"
+        )
+    return text + f"; counters {analysis.measured_counts}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -255,8 +350,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(analysis.rows)} updates; counters {analysis.counts}")
     if replay["first_update_s"] is not None:
         print(f"first update {replay['first_update_s']:.1f} s after the start")
+    if analysis.estimates:
+        print(_estimate_summary(analysis, Path(args.bag)))
     print(
-        f"wrote {args.out}/outputs (MCAP bag) and {args.out}/std.png in "
+        f"wrote {args.out}/outputs (MCAP bag) and {args.out}/std.png"
+        + (f", {args.out}/estimate/" if analysis.estimates else "")
+        + " in "
         f"{time.perf_counter() - start:.0f} s"
     )
     return 0

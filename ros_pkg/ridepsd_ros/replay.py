@@ -103,6 +103,11 @@ class BagPlayer(Node):
     :attr:`done`. ``rate`` > 1 plays faster; ``loop`` starts again at the end;
     ``lock_step`` (:class:`LockStep`) waits for the fed nodes after every message.
 
+    ``clock_topics``: publish ``/clock`` (and wait for it) only before messages on these
+    topics (default: before every message). Messages that carry their own header stamps
+    (measured samples) need no clock, and a per-sample IMU stream would spend most of a
+    replay on it.
+
     :attr:`stamp_ns` is the bag stamp of the message published last, :attr:`sent` the
     count per topic, :attr:`lag_s` the largest delay behind the nominal schedule.
     """
@@ -114,10 +119,12 @@ class BagPlayer(Node):
         loop: bool = False,
         *,
         lock_step: LockStep | None = None,
+        clock_topics=None,
         **kwargs,
     ):
         super().__init__("bag_player", **kwargs)
         self.lock_step = lock_step
+        self.clock_topics = None if clock_topics is None else set(clock_topics)
         if not rate > 0:
             raise ValueError(f"rate = {rate!r}: must be > 0")
         bag_messages = read_messages(bag)
@@ -164,13 +171,14 @@ class BagPlayer(Node):
             if due > now:
                 break
             self.lag_s = max(self.lag_s, now - due)
-            clock = Clock()
-            clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
-            self.clock.publish(clock)
-            if self.lock_step is not None:
-                self.lock_step.clock_shown(stamp)
-                if self.lock_step.before is not None:
-                    self.lock_step.before(topic, raw)
+            if self.clock_topics is None or topic in self.clock_topics:
+                clock = Clock()
+                clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
+                self.clock.publish(clock)
+                if self.lock_step is not None:
+                    self.lock_step.clock_shown(stamp)
+            if self.lock_step is not None and self.lock_step.before is not None:
+                self.lock_step.before(topic, raw)
             self.stamp_ns = stamp
             self.publishers_[topic].publish(raw)
             self.sent[topic] += 1

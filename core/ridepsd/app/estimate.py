@@ -233,11 +233,7 @@ def run_estimate(args: argparse.Namespace) -> int:
     )
     written = route.write(out)
     route.plot(out / "roughness.png", truth=truth)
-    worst = max(
-        range(len(route.sections)),
-        key=lambda i: sum(b.deviates for f in route.sections[i].channels.values() for b in f.bands),
-    )
-    route.plot_bands(worst, out / "bands.png")
+    route.plot_bands(route.most_deviating(), out / "bands.png")
     written += [out / "roughness.png", out / "bands.png"]
     faults = sum(s.fault for s in route.sections)
     print(f"{len(route.sections)} sections, {faults} with a vehicle-fault flag")

@@ -86,6 +86,15 @@ class RouteEstimate:
                 writer.writerow(_csv_row(estimate))
         return [json_path, csv_path]
 
+    def most_deviating(self) -> int:
+        """Position in :attr:`sections` of the section with the most deviating bands."""
+        return max(
+            range(len(self.sections)),
+            key=lambda i: sum(
+                b.deviates for f in self.sections[i].channels.values() for b in f.bands
+            ),
+        )
+
     def plot(self, path=None, truth: Truth | None = None):
         """Roughness along the route: estimate with its 95 % interval, the truth if
         given, FRA class ranges, the class probabilities and the fault flags."""
