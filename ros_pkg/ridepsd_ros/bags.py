@@ -522,6 +522,10 @@ def plot_analysis(
     from ridepsd.results import pyplot
 
     plt = pyplot(headless=True)
+    present = analysis.rows[0] if analysis.rows else {}
+    channels = [c for c in channels if f"{c}_std_mean" in present] or [
+        k.removesuffix("_std_mean") for k in present if k.endswith("_std_mean")
+    ][:3]
     t = [r["time_s"] for r in analysis.rows]
     indicators = [
         (key, label)

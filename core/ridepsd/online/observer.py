@@ -336,9 +336,12 @@ class Observer:
             if x.size < 2:
                 discarded[f"{name}:dropped"] = 1
                 continue
+            infinite = np.isinf(x)
+            self.counts[f"{name}:nonfinite"] += int(np.count_nonzero(infinite))
+            x[infinite] = np.nan
             x = mark_bad_samples(name, x, self._checks, self.counts)
             nonfinite = int(np.count_nonzero(np.isnan(x)))
-            self.counts[f"{name}:bad_or_missing_samples"] += nonfinite
+            self.counts[f"{name}:bad_or_missing_samples"] += nonfinite  # every reason
             good = x[np.isfinite(x)]
             if good.size and abs(float(good.mean())) > self.settings.max_offset_mps2:
                 self.counts[f"{name}:offset"] += 1

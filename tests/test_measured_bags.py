@@ -1,0 +1,203 @@
+"""Measured accelerations through the node: the bundled measured bags offline and live,
+the same estimates bit for bit, and bad measured input counted, never published."""
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from ridepsd.estimation.synthesis import Truth
+from ridepsd.online.observer import Observation
+from ridepsd.online.predictor import Predictor, PredictorConfig
+from ridepsd_ros.bags import TYPESTORE, analyze_bag, read_messages
+from ridepsd_ros.main_job import run
+from ridepsd_ros.measured import observer_settings, section_arrays
+from ridepsd_ros.measured_bags import observe_bag, read_measured_inputs
+from ridepsd_ros.topics import measured_output_topics, output_topics, roughness_topic
+
+BAGS = Path(__file__).resolve().parent.parent / "bags"
+HEALTHY, DAMPER = BAGS / "measured_healthy", BAGS / "measured_damper"
+# the bundled bags run at 160 and 120 km/h; the neighbours serve the section across the
+# speed change; the wheel band reaches 800 Hz
+CONFIG = PredictorConfig(
+    speeds_kmh=(115.0, 120.0, 125.0, 155.0, 160.0, 165.0),
+    solver="harmonic",
+    n_log=300,
+    f_max_hz=1000.0,
+    channels=("body_acc", "bogie1_acc", "wheel1_acc"),
+)
+
+
+@pytest.fixture(scope="module")
+def predictor(params, tmp_path_factory):
+    return Predictor(params, CONFIG, cache_dir=tmp_path_factory.mktemp("cache")).prepare(jobs=2)
+
+
+def _observation(predictor, bag):
+    inputs = read_measured_inputs(bag)
+    return inputs, Observation(observer_settings(inputs), predictor.unit_gains, predictor.params)
+
+
+def _inside(estimates, truth):
+    return [
+        e.roughness.intervals[0.95][0]
+        <= truth.a_v[e.section.index]
+        <= e.roughness.intervals[0.95][1]
+        for e in estimates
+    ]
+
+
+def test_bundled_bags_name_their_sensors_and_truth():
+    inputs = read_measured_inputs(HEALTHY)
+    assert {c: (i.kind, i.sample_rate_hz) for c, i in inputs.items()} == {
+        "body_acc": ("imu", 256.0),
+        "bogie1_acc": ("batch", 2048.0),
+        "wheel1_acc": ("batch", 2048.0),
+    }
+    assert not Truth.read(HEALTHY / "truth.json").fault
+    assert Truth.read(DAMPER / "truth.json").fault
+
+
+def test_healthy_bag_estimates_hold_the_truth_and_raise_no_fault(predictor):
+    inputs, observation = _observation(predictor, HEALTHY)
+    estimates = observe_bag(HEALTHY, inputs, observation)
+    truth = Truth.read(HEALTHY / "truth.json")
+    assert len(estimates) == truth.a_v.size == 12
+    # 95 % intervals: 12 sections hold the truth with 11.4 expected; >= 10 allows chance
+    assert sum(_inside(estimates, truth)) >= 10
+    assert not any(e.fault for e in estimates)  # 1 % false-alarm rate: 0.12 expected
+
+
+def test_damper_bag_is_flagged_and_its_roughness_not_dragged(predictor):
+    inputs, observation = _observation(predictor, DAMPER)
+    estimates = observe_bag(DAMPER, inputs, observation)
+    truth = Truth.read(DAMPER / "truth.json")
+    # the secondary damper halved: the car body no longer follows the bogie as modelled
+    assert sum(e.fault for e in estimates) >= 0.9 * len(estimates)
+    # the channels set aside are above the secondary suspension's ends; the axle box,
+    # below the primary suspension, keeps following the track as modelled
+    assert all(e.excluded_channels for e in estimates if e.fault)
+    assert not any("wheel1_acc" in e.excluded_channels for e in estimates)
+    assert sum(_inside(estimates, truth)) >= 10  # from the channels that still agree
+
+
+def _decoded(path, topics):
+    with AnyReader([path], default_typestore=TYPESTORE) as reader:
+        chosen = [c for c in reader.connections if c.topic in topics]
+        return [
+            (c.topic, stamp, np.asarray(reader.deserialize(raw, c.msgtype).data))
+            for c, stamp, raw in reader.messages(connections=chosen)
+        ]
+
+
+def _assert_live_equals_offline(bag, predictor, tmp_path):
+    inputs, observation = _observation(predictor, bag)
+    offline = analyze_bag(
+        bag, tmp_path / "offline", predictor, observation=observation, measured=inputs
+    )
+    live = run(bag, tmp_path / "live", predictor, rate=1000.0, stream=io.StringIO())
+    assert live.measured_counts == offline.measured_counts  # every sample, every reason
+    assert live.counts == offline.counts
+    topics = [
+        *measured_output_topics(inputs),
+        *[t for t in output_topics(predictor.config.channels) if "frequencies" not in t],
+    ]
+    a = _decoded(tmp_path / "live" / "outputs", topics)
+    b = _decoded(tmp_path / "offline", topics)
+    assert len(a) == len(b) > 12
+    for topic in topics:  # per topic (the executor interleaves topics as it likes)
+        mine = [(stamp, data) for name, stamp, data in a if name == topic]
+        theirs = [(stamp, data) for name, stamp, data in b if name == topic]
+        assert [m[0] for m in mine] == [t[0] for t in theirs], topic  # bag time of the cause
+        for (_, x), (_, y) in zip(mine, theirs, strict=True):
+            np.testing.assert_array_equal(x, y)  # bit for bit
+    return live, offline, inputs
+
+
+def test_live_node_publishes_per_section_what_the_core_estimates(predictor, tmp_path):
+    live, offline, inputs = _assert_live_equals_offline(HEALTHY, predictor, tmp_path)
+    assert len(live.estimates) == 12
+    # and those arrays are the core's estimate of each section, to the last bit
+    published = _decoded(tmp_path / "live" / "outputs", [roughness_topic("ride_monitor")])
+    for (_, _, data), estimate in zip(published, offline.estimates, strict=True):
+        dims, values = section_arrays(estimate)[roughness_topic("ride_monitor")]
+        np.testing.assert_array_equal(data, values)
+    # no class input in the bag: the predictions follow the estimated class
+    assert live.counts["class_estimates"] == 12
+    assert {r["track_class"] for r in live.rows} == {
+        e.roughness.most_probable_class for e in live.estimates
+    }
+    assert (tmp_path / "live" / "estimate" / "roughness.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def _bad_bag(path):
+    """The healthy bag's first 1.2 km with every kind of bad measured input."""
+    bag = read_messages(HEALTHY)
+    start = bag.messages[0][2]
+    Scan = "sensor_msgs/msg/LaserScan"
+    kept, k_scan = [], 0
+    for topic, msgtype, stamp, raw in bag.messages:
+        t = (stamp - start) * 1e-9
+        if t > 27.5:  # 1.2 km at 160 km/h, and a little more
+            break
+        if msgtype == Scan and topic == "/measured/bogie1_acc":
+            k_scan += 1
+            message = TYPESTORE.deserialize_cdr(raw, msgtype)
+            message.ranges = message.ranges.copy()  # decoded arrays are read only
+            if k_scan in (10, 11, 12):
+                continue  # three lost batches: a gap
+            if k_scan == 20:
+                message.header.frame_id = "bogie2_acc"  # another sensor's frame
+            if k_scan == 30:
+                message.ranges[:40] = np.nan
+                message.ranges[40:50] = np.inf
+            if k_scan == 40:
+                message.ranges[:] = 200.0  # at full scale: saturated
+            if k_scan == 50:
+                message.time_increment = 1.0 / 1000.0  # another rate
+            raw = TYPESTORE.serialize_cdr(message, msgtype)
+            if k_scan == 60:
+                kept.append((topic, msgtype, stamp, raw))  # sent twice: out of order
+        if topic == "/measured/wheel1_acc" and t > 15.0:
+            continue  # the axle-box sensor stops
+        if topic == "/measured/body_acc" and 5.0 < t < 10.0:
+            message = TYPESTORE.deserialize_cdr(raw, msgtype)
+            message.linear_acceleration.z /= 9.80665  # in g: a unit error
+            raw = TYPESTORE.serialize_cdr(message, msgtype)
+        kept.append((topic, msgtype, stamp, raw))
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {
+            t: writer.add_connection(t, m, typestore=TYPESTORE) for t, m in bag.types.items()
+        }
+        for topic, _, stamp, raw in kept:
+            writer.write(connections[topic], stamp, raw)
+    return path
+
+
+def test_bad_measured_input_is_counted_and_never_published(predictor, tmp_path):
+    bag = _bad_bag(tmp_path / "bad")
+    live, offline, inputs = _assert_live_equals_offline(bag, predictor, tmp_path)
+    counts = live.measured_counts
+    # three lost batches, the refused frame and rate: five batches of 256 samples missing
+    assert counts["bogie1_acc:gap_samples"] == 5 * 256
+    assert counts["bogie1_acc:wrong_frame"] == 1
+    assert counts["bogie1_acc:wrong_rate"] == 1
+    assert counts["bogie1_acc:out_of_order"] == 256
+    assert counts["bogie1_acc:nonfinite"] == 10  # the 40 NaN are missing samples
+    assert counts["bogie1_acc:saturated"] >= 256
+    assert counts["body_acc:offset"] >= 1
+    assert counts["wheel1_acc:late_at_section_end"] >= 1
+    # published sections use only what was good: the stopped sensor is absent after it
+    # stopped, the IMU in g is absent where it was wrong
+    for e in live.estimates:
+        if e.section.start_s - live.estimates[0].section.start_s > 15.0:
+            assert "wheel1_acc" not in e.channels
+        for name, spectrum in e.section.spectra.items():
+            assert np.all(np.isfinite(spectrum.psd)), name
+    assert any("body_acc:offset" in e.section.discarded for e in live.estimates)
