@@ -387,3 +387,35 @@ def test_estimate_names_a_bad_csv_header(tmp_path, capsys):
     path.write_text("t,v,x\n0,1,2\n")
     assert main(["estimate", str(path), "--out", str(tmp_path / "o"), "--model", "fixed"]) == 2
     assert "time_s,speed_mps" in capsys.readouterr().err
+
+
+def _band_means(gains, channel, f_lo, f_hi):
+    from ridepsd.estimation.spectra import third_octave_bands
+
+    return np.array(
+        [
+            gains.at(channel, np.linspace(lo, hi, 400)).mean()
+            for lo, _, hi in third_octave_bands(f_lo, f_hi)
+        ]
+    )
+
+
+def test_gains_blended_at_fixed_wavenumber_match_the_model_between_lattice_speeds(params):
+    from ridepsd.estimation.models import blend_gains
+    from ridepsd.grids import lagrange_weights
+
+    exact_at = fixed_gains(params)
+    speed = 60 / 3.6  # between the 0.25 m/s lattice speeds 16.5 and 16.75
+    lattice = np.arange(16.25, 17.25, 0.25)
+    nodes = [exact_at(float(v)) for v in lattice]
+    blended = blend_gains([(nodes[i], w) for i, w in lagrange_weights(lattice, speed)], speed)
+    nearest = nodes[2]  # 16.75 m/s taken as it is
+    exact = exact_at(speed)
+    for channel, band in (("body_acc", (0.5, 20.0)), ("bogie1_acc", (1.0, 200.0))):
+        reference = _band_means(exact, channel, *band)
+        # the wheelbase and bogie-centre fringes sit at fixed f / v: mapped exactly, only
+        # the resonances (fixed in f) are interpolated over 0.25 m/s: within 0.5 %
+        error = np.abs(_band_means(blended, channel, *band) / reference - 1)
+        assert error.max() < 5e-3, channel
+        # taking the nearest lattice speed as it is puts the fringes 0.5 % off in f
+        assert np.abs(_band_means(nearest, channel, *band) / reference - 1).max() > 2e-2

@@ -121,12 +121,12 @@ def _assert_live_equals_offline(bag, predictor, tmp_path):
 
 
 def test_live_node_publishes_per_section_what_the_core_estimates(predictor, tmp_path):
-    live, offline, inputs = _assert_live_equals_offline(HEALTHY, predictor, tmp_path)
+    live, offline, _inputs = _assert_live_equals_offline(HEALTHY, predictor, tmp_path)
     assert len(live.estimates) == 12
     # and those arrays are the core's estimate of each section, to the last bit
     published = _decoded(tmp_path / "live" / "outputs", [roughness_topic("ride_monitor")])
     for (_, _, data), estimate in zip(published, offline.estimates, strict=True):
-        dims, values = section_arrays(estimate)[roughness_topic("ride_monitor")]
+        _dims, values = section_arrays(estimate)[roughness_topic("ride_monitor")]
         np.testing.assert_array_equal(data, values)
     # no class input in the bag: the predictions follow the estimated class
     assert live.counts["class_estimates"] == 12
@@ -134,6 +134,18 @@ def test_live_node_publishes_per_section_what_the_core_estimates(predictor, tmp_
         e.roughness.most_probable_class for e in live.estimates
     }
     assert (tmp_path / "live" / "estimate" / "roughness.png").read_bytes()[:4] == b"\x89PNG"
+    # diagnostics: the measured side's status with the last section's figures, never
+    # ERROR on the healthy vehicle
+    with AnyReader([tmp_path / "live" / "outputs"], default_typestore=TYPESTORE) as reader:
+        statuses = [
+            status
+            for c, _, raw in reader.messages()
+            if c.topic == "/diagnostics"
+            for status in reader.deserialize(raw, c.msgtype).status
+            if status.name == "ridepsd: measured ride"
+        ]
+    with_figures = [s for s in statuses if any(v.key == "most probable class" for v in s.values)]
+    assert with_figures and all(s.level != 2 for s in statuses)
 
 
 def _bad_bag(path):
@@ -182,7 +194,7 @@ def _bad_bag(path):
 
 def test_bad_measured_input_is_counted_and_never_published(predictor, tmp_path):
     bag = _bad_bag(tmp_path / "bad")
-    live, offline, inputs = _assert_live_equals_offline(bag, predictor, tmp_path)
+    live, _offline, _inputs = _assert_live_equals_offline(bag, predictor, tmp_path)
     counts = live.measured_counts
     # three lost batches, the refused frame and rate: five batches of 256 samples missing
     assert counts["bogie1_acc:gap_samples"] == 5 * 256

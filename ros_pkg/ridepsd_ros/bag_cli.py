@@ -21,6 +21,8 @@ from ridepsd.online.predictor import DEFAULT_SPEEDS
 from ridepsd.progress import ProgressBar
 
 from .bags import BagError, analyze_bag, plot_analysis, read_inputs, write_demo_bags
+from .measured import observer_settings
+from .measured_bags import read_measured_inputs, write_estimate
 
 __all__ = ["main"]
 
@@ -77,6 +79,10 @@ def main(argv: list[str] | None = None) -> int:
             return _analyze_many(args, config)
         # everything that can be checked is checked before the (long) precompute
         inputs = read_inputs(args.in_bag, args.speed_topic, args.class_topic)
+        measured = read_measured_inputs(args.in_bag)
+        missing = [c for c in measured if c not in config.channels]
+        if missing:
+            raise BagError(f"{args.in_bag}: measured channels {missing} are not predicted")
         if inputs.damage:
             print(f"ridepsd-bag: warning: {inputs.damage}", file=sys.stderr)
         if Path(args.out).exists():
@@ -91,13 +97,29 @@ def main(argv: list[str] | None = None) -> int:
         check_spectrum_family(args.spectrum)
         with ProgressBar(0, "precompute", "speeds") as bar:
             predictor.prepare(jobs=args.jobs, progress=bar.progress)
+        observation = None
+        if measured:
+            from ridepsd.online.observer import Observation
+
+            settings = observer_settings(measured)
+            observation = Observation(settings, predictor.unit_gains, predictor.params)
         analysis = analyze_bag(
-            args.in_bag, args.out, predictor, inputs=inputs, **_analysis_options(args)
+            args.in_bag,
+            args.out,
+            predictor,
+            inputs=inputs,
+            observation=observation,
+            measured=measured,
+            **_analysis_options(args),
         )
         plot = args.out.rstrip("/") + ".png"
         plot_analysis(analysis, plot)
         print(f"{len(analysis.rows)} publications; counts {analysis.counts}")
-        print(f"wrote {args.out}, {args.out}.csv, {args.out}.json, {plot}")
+        written = [args.out, f"{args.out}.csv", f"{args.out}.json", plot]
+        if analysis.estimates:
+            written += write_estimate(analysis, settings, args.in_bag, args.out + ".estimate")
+            print(f"{len(analysis.estimates)} measured sections; counts {analysis.measured_counts}")
+        print("wrote " + ", ".join(str(w) for w in written))
         return 0
     except (BagError, ValueError, OSError) as error:
         print(f"ridepsd-bag: error: {error}", file=sys.stderr)

@@ -28,13 +28,12 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ridepsd.errors import route_warnings
-from ridepsd.estimation.route import RouteEstimate
 from ridepsd.estimation.synthesis import Truth
 from ridepsd.model.params import monitor_parameters
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
-from .measured_bags import read_measured_inputs
+from .measured_bags import read_measured_inputs, write_estimate
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
 from .topics import FLOAT64, measured_output_topics, output_topics, roughness_topic
@@ -255,7 +254,7 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         if node.observation is not None:
             analysis.measured_counts = dict(sorted(node.observation.counts.items()))
             analysis.estimates = estimates
-            options = node.observation.settings.estimator
+            settings = node.observation.settings
         analysis.replay = {
             "first_update_s": first_update_s[0] if first_update_s else None,
             "messages": player.published,
@@ -272,13 +271,7 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         rclpy.shutdown(context=context)
     plot_analysis(analysis, out_dir / "std.png")
     if analysis.estimates:
-        route = RouteEstimate(tuple(analysis.estimates), options, {})
-        estimate_dir = out_dir / "estimate"
-        route.write(estimate_dir)
-        truth_path = Path(bag) / "truth.json"
-        truth = Truth.read(truth_path) if truth_path.is_file() else None
-        route.plot(estimate_dir / "roughness.png", truth=truth)
-        route.plot_bands(route.most_deviating(), estimate_dir / "bands.png")
+        write_estimate(analysis, settings, bag, out_dir / "estimate")
     return analysis
 
 

@@ -36,6 +36,7 @@ __all__ = [
     "demo_inputs",
     "observe_bag",
     "read_measured_inputs",
+    "write_estimate",
     "write_measured_bag",
     "write_measured_demo_bags",
 ]
@@ -276,3 +277,19 @@ def write_measured_demo_bags(directory, params=None) -> list[Path]:
         }
         written.append(write_measured_bag(Path(directory) / name, record, inputs, truth=document))
     return written
+
+
+def write_estimate(analysis, settings, bag, out_dir) -> list[Path]:
+    """``sections.json``/``.csv``, ``roughness.png`` (with the bag's ``truth.json`` when it
+    has one) and ``bands.png`` of an analysis's measured sections in ``out_dir``."""
+    from ridepsd.estimation.route import RouteEstimate
+    from ridepsd.estimation.synthesis import Truth
+
+    out = Path(out_dir)
+    route = RouteEstimate(tuple(analysis.estimates), settings.estimator, {})
+    written = route.write(out)
+    truth_path = Path(bag) / "truth.json"
+    truth = Truth.read(truth_path) if truth_path.is_file() else None
+    route.plot(out / "roughness.png", truth=truth)
+    route.plot_bands(route.most_deviating(), out / "bands.png")
+    return [*written, out / "roughness.png", out / "bands.png"]

@@ -4,7 +4,10 @@ Thin: parse message -> :class:`ridepsd.online.monitor.Monitor` decides -> the co
 :class:`ridepsd.online.predictor.Predictor` answers -> build messages. Topics (relative names,
 remappable):
 
-- in: ``speed`` (std_msgs/Float64, m/s), ``track_class`` (std_msgs/UInt8, FRA 1..6)
+- in: ``speed`` (std_msgs/Float64, m/s), ``track_class`` (std_msgs/UInt8, FRA 1..6;
+  optional with measured channels), and per measured channel (``measured_channels``)
+  ``measured/<channel>`` (sensor_msgs/Imu per sample or sensor_msgs/LaserScan batches,
+  :mod:`ridepsd_ros.measured`)
 - out: ``~/frequencies`` (Float64MultiArray, Hz, reliable + transient local),
   ``~/psd/<channel>`` (Float64MultiArray, one-sided per Hz at t = 0),
   ``~/std`` (Float64MultiArray, period-mean std per channel, labelled),
@@ -14,6 +17,10 @@ remappable):
   (Float64MultiArray: expected peak dP/P0 per wheel over ``indicator_window_s``),
   ``/diagnostics`` (diagnostic_msgs/DiagnosticArray; WARN above a limit, ERROR above
   1.5 times it for the stds and the unloading ratio, above the limit + 0.25 for Wz).
+- out per measured section (:func:`ridepsd_ros.measured.section_arrays`):
+  ``~/measured/psd/<channel>``, ``~/measured/deviation/<channel>``, ``~/track_roughness``,
+  ``~/vehicle_fault`` (Float64MultiArray, labelled), and a second diagnostics status
+  "ridepsd: measured ride" (ERROR on a vehicle fault, WARN on a deviating band).
 
 The predictor's missing grid speeds are computed in a background thread (which starts
 worker processes); the node answers as soon as the speeds it needs are ready. Decisions
@@ -550,7 +557,56 @@ class RideMonitorNode(Node):
             array = DiagnosticArray()
             array.header.stamp = self.get_clock().now().to_msg()
             array.status = [messages.status(level, "ridepsd: ride prediction", text, values)]
+            if self.observation is not None:
+                array.status.append(self._measured_status())
         self.diagnostics_pub.publish(array)
+
+    def _measured_status(self):
+        """The measured side: ERROR on a vehicle fault, WARN on a band beyond its
+        false-alarm threshold, OK otherwise; the last section's figures as key/values."""
+        estimate = self.last_estimate
+        counts = self.observation.counts
+        values = {
+            "class used by the predictions": (
+                "track_class input" if self.monitor.class_from_input else "estimated"
+            ),
+            "sections waiting for grid speeds": len(self.observation.pending),
+            **{k: v for k, v in sorted(counts.items()) if v and not k.endswith(":batches")},
+        }
+        if estimate is None:
+            return messages.status(
+                DiagnosticStatus.OK, "ridepsd: measured ride", "no section completed yet", values
+            )
+        r, s = estimate.roughness, estimate.section
+        low, high = r.intervals[0.95]
+        values.update(
+            {
+                "section": (
+                    f"{s.index} ({s.start_m:.0f}-{s.end_m:.0f} m, {3.6 * s.speed_mps:.1f} km/h)"
+                ),
+                "A_v cm2 rad/m (95 %)": f"{r.a_v:.4g} [{low:.4g}, {high:.4g}]",
+                "track vs reference": f"{r.db:+.2f} dB, {r.track}",
+                "most probable class": r.most_probable_class,
+                **{f"P(class {c})": f"{p:.3f}" for c, p in r.class_probabilities.items()},
+                "vehicle fault p": f"{estimate.fault_p_value:.3g}",
+                "channels set aside": ",".join(estimate.excluded_channels) or "none",
+            }
+        )
+        deviating = sum(b.deviates for fit in estimate.channels.values() for b in fit.bands)
+        values["deviating bands"] = deviating
+        rate = self.observation.settings.estimator.band_false_alarm
+        # a channel whose spectrum's shape misfits at the stated false-alarm rate (single
+        # bands deviate at that rate each: with ~90 bands one per section is expected)
+        misfits = [n for n, fit in estimate.channels.items() if fit.p_value < rate]
+        values.update({f"{n} fit p": f"{fit.p_value:.3g}" for n, fit in estimate.channels.items()})
+        if estimate.fault:
+            level, text = DiagnosticStatus.ERROR, "the vehicle does not behave like the model"
+        elif misfits:
+            level = DiagnosticStatus.WARN
+            text = f"measured spectrum of {', '.join(misfits)} deviates (p < {rate:g})"
+        else:
+            level, text = DiagnosticStatus.OK, "measured ride as predicted"
+        return messages.status(level, "ridepsd: measured ride", text, values)
 
     def shutdown(self) -> None:
         """Stop background work: the precompute's worker processes end now."""

@@ -9,10 +9,10 @@ to irregularity PSD on a frequency grid; a *gain source* is any callable
 - :func:`moving_gains`: the moving model's period mean (the harmonic solver, a few s per
   speed), which is what a Welch estimate over many sleeper periods measures.
 
-Both compute at multiples of ``speed_step_mps`` and blend the four around the asked speed
-at fixed wavenumber (:func:`blend_gains`, the predictor's rule): taking the nearest
-multiple instead put the fringes of a 60 km/h section 0.5 % off in frequency and band
-gains up to 13 % off.
+The fixed model is computed at every speed asked; the moving model at multiples of
+``speed_step_mps``, blending the four around the asked speed at fixed wavenumber
+(:func:`blend_gains`, the predictor's rule): taking the nearest multiple instead put the
+fringes of a 60 km/h section 0.5 % off in frequency and band gains up to 13 % off.
 """
 
 from __future__ import annotations
@@ -102,6 +102,11 @@ def blend_gains(nodes: list[tuple[UnitGains, float]], speed_mps: float) -> UnitG
     return UnitGains(float(speed_mps), frequencies, dict(zip(names, total, strict=True)))
 
 
+def _check_speed(speed_mps: float) -> None:
+    if not (np.isfinite(speed_mps) and speed_mps > 0):
+        raise ValueError(f"speed {speed_mps!r} m/s: need a finite speed > 0")
+
+
 def _lattice(compute: Callable[[float], UnitGains], speed_step_mps: float) -> GainSource:
     """A gain source computing at multiples of ``speed_step_mps`` (each once, the last
     512 kept) and blending the 4 around the asked speed (:func:`blend_gains`)."""
@@ -115,8 +120,7 @@ def _lattice(compute: Callable[[float], UnitGains], speed_step_mps: float) -> Ga
         return store[k]
 
     def source(speed_mps: float) -> UnitGains:
-        if not (np.isfinite(speed_mps) and speed_mps > 0):
-            raise ValueError(f"speed {speed_mps!r} m/s: need a finite speed > 0")
+        _check_speed(speed_mps)
         first = max(int(np.floor(speed_mps / speed_step_mps)) - 1, 1)
         lattice = np.arange(first, first + 4) * speed_step_mps
         weights = lagrange_weights(lattice, speed_mps)
@@ -125,10 +129,9 @@ def _lattice(compute: Callable[[float], UnitGains], speed_step_mps: float) -> Ga
     return source
 
 
-def fixed_gains(
-    params: ModelParameters, *, f_max_hz: float = 1100.0, speed_step_mps: float = 0.1
-) -> GainSource:
-    """Gain source of the fixed-vehicle model: |H_c(f)|² per channel.
+def fixed_gains(params: ModelParameters, *, f_max_hz: float = 1100.0) -> GainSource:
+    """Gain source of the fixed-vehicle model: |H_c(f)|² per channel, computed at every
+    speed asked (about 0.2 s each; the last 512 kept).
 
     Examples
     --------
@@ -143,7 +146,17 @@ def fixed_gains(
         h = fixed_transfer_functions(params, speed_mps, f)
         return UnitGains(speed_mps, f, {c: np.abs(h[c]) ** 2 for c in MEASURABLE_CHANNELS})
 
-    return _lattice(compute, speed_step_mps)
+    store: dict[float, UnitGains] = {}
+
+    def source(speed_mps: float) -> UnitGains:
+        _check_speed(speed_mps)
+        if speed_mps not in store:
+            if len(store) > 512:
+                store.pop(next(iter(store)))
+            store[speed_mps] = compute(float(speed_mps))
+        return store[speed_mps]
+
+    return source
 
 
 def moving_gains(
