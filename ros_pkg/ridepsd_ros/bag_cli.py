@@ -22,7 +22,7 @@ from ridepsd.progress import ProgressBar
 
 from .bags import BagError, analyze_bag, plot_analysis, read_inputs, write_demo_bags
 from .measured import observer_settings
-from .measured_bags import read_measured_inputs, write_estimate
+from .measured_bags import estimate_summary, read_measured_inputs, write_estimate
 
 __all__ = ["main"]
 
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         written = [args.out, f"{args.out}.csv", f"{args.out}.json", plot]
         if analysis.estimates:
             written += write_estimate(analysis, settings, args.in_bag, args.out + ".estimate")
-            print(f"{len(analysis.estimates)} measured sections; counts {analysis.measured_counts}")
+            print(estimate_summary(analysis, args.in_bag))
         print("wrote " + ", ".join(str(w) for w in written))
         return 0
     except (BagError, ValueError, OSError) as error:

@@ -28,12 +28,11 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ridepsd.errors import route_warnings
-from ridepsd.estimation.synthesis import Truth
 from ridepsd.model.params import monitor_parameters
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 
 from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
-from .measured_bags import read_measured_inputs, write_estimate
+from .measured_bags import estimate_summary, read_measured_inputs, write_estimate
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
 from .topics import FLOAT64, measured_output_topics, output_topics, roughness_topic
@@ -275,30 +274,6 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     return analysis
 
 
-def _estimate_summary(analysis: Analysis, bag: Path) -> str:
-    """One paragraph: sections, faults, and against the bag's truth when it has one."""
-    estimates = analysis.estimates
-    faults = sum(e.fault for e in estimates)
-    text = f"{len(estimates)} sections estimated, {faults} with a vehicle-fault flag"
-    truth_path = bag / "truth.json"
-    if truth_path.is_file():
-        truth = Truth.read(truth_path)
-        inside = classes = 0
-        for e in estimates:
-            k = e.section.index
-            if k >= truth.a_v.size:
-                continue
-            low, high = e.roughness.intervals[0.95]
-            inside += bool(low <= truth.a_v[k] <= high)
-            classes += e.roughness.most_probable_class == truth.true_class[k]
-        text += (
-            f"; against the truth: A_v inside the 95 % interval in {inside} of "
-            f"{len(estimates)}, class right in {classes}, the vehicle "
-            f"{'faulty' if truth.fault else 'healthy'}"
-        )
-    return text + f"; counters {analysis.measured_counts}"
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command line of the main job; returns the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -344,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     if replay["first_update_s"] is not None:
         print(f"first update {replay['first_update_s']:.1f} s after the start")
     if analysis.estimates:
-        print(_estimate_summary(analysis, Path(args.bag)))
+        print(estimate_summary(analysis, args.bag))
     print(
         f"wrote {args.out}/outputs (MCAP bag) and {args.out}/std.png"
         + (f", {args.out}/estimate/" if analysis.estimates else "")

@@ -34,6 +34,7 @@ from .topics import FLOAT64, UINT8
 __all__ = [
     "DEMO_SENSORS",
     "demo_inputs",
+    "estimate_summary",
     "observe_bag",
     "read_measured_inputs",
     "write_estimate",
@@ -293,3 +294,29 @@ def write_estimate(analysis, settings, bag, out_dir) -> list[Path]:
     route.plot(out / "roughness.png", truth=truth)
     route.plot_bands(route.most_deviating(), out / "bands.png")
     return [*written, out / "roughness.png", out / "bands.png"]
+
+
+def estimate_summary(analysis, bag) -> str:
+    """One paragraph: sections, faults, and against the bag's truth when it has one."""
+    from ridepsd.estimation.synthesis import Truth
+
+    estimates = analysis.estimates
+    faults = sum(e.fault for e in estimates)
+    text = f"{len(estimates)} sections estimated, {faults} with a vehicle-fault flag"
+    truth_path = Path(bag) / "truth.json"
+    if truth_path.is_file():
+        truth = Truth.read(truth_path)
+        inside = classes = 0
+        for e in estimates:
+            k = e.section.index
+            if k >= truth.a_v.size:
+                continue
+            low, high = e.roughness.intervals[0.95]
+            inside += bool(low <= truth.a_v[k] <= high)
+            classes += e.roughness.most_probable_class == truth.true_class[k]
+        text += (
+            f"; against the truth: A_v inside the 95 % interval in {inside} of "
+            f"{len(estimates)}, class right in {classes}, the vehicle "
+            f"{'faulty' if truth.fault else 'healthy'}"
+        )
+    return text + f"; counters {analysis.measured_counts}"
