@@ -42,7 +42,6 @@ import scipy.stats
 
 from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.spectra import (
-    KERNEL_BINS,
     SectionSpectra,
     WelchCovariance,
     WelchSpectrum,
@@ -291,7 +290,7 @@ def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, sp
     scaled = np.where(positive, gain * unit * parts["long"], 0.0)
     fixed = np.where(positive, gain * unit * parts["short"] + noise, 0.0)
     covariance = WelchCovariance(spectrum, scaled, fixed, last_bin)
-    configured = covariance.pair_sums(1.0)
+    configured = _banded(covariance.pair_sums(1.0))
     passing = spectrum.speed_mps / spacing_m
     nearest = np.abs(f - passing * np.maximum(np.round(f / passing), 1.0))
     usable = nearest > options.passing_mask_bins * df
@@ -304,7 +303,7 @@ def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, sp
         a_long = float(covariance.expected_scaled[bins].mean())
         a_short = float(covariance.expected_fixed[bins].mean()) - noise
         mu = a_long + a_short + noise
-        variance = _pair_total(configured, bins, bins) / bins.size**2
+        variance = configured[np.ix_(bins, bins)].sum() / bins.size**2
         if mu > 0 and variance > 0:
             rows.append((lower, centre, upper, bins, a_long, a_short, 2.0 * mu**2 / variance))
     if not rows:
@@ -370,50 +369,56 @@ def _fit_theta(bands) -> tuple[float, float]:
     return float(theta), float(np.sqrt(variance) / info)
 
 
-def _pair_total(table: np.ndarray, bins_a: np.ndarray, bins_b: np.ndarray) -> float:
-    """sum over i in a, j in b of table[i, j - i] (zero beyond the table's reach)."""
-    reach = 2 * KERNEL_BINS
-    lo = max(bins_a[0], bins_b[0] - reach)
-    hi = min(bins_a[-1], bins_b[-1] + reach)
-    if lo > hi:
-        return 0.0
-    in_a = np.zeros(hi - lo + 1, bool)
-    in_a[bins_a[(bins_a >= lo) & (bins_a <= hi)] - lo] = True
-    in_b = np.zeros(hi - lo + 1 + 2 * reach, bool)  # bins lo - reach .. hi + reach
-    near = bins_b[(bins_b >= lo - reach) & (bins_b <= hi + reach)]
-    in_b[near - (lo - reach)] = True
-    partner = np.lib.stride_tricks.sliding_window_view(in_b, 2 * reach + 1)  # [i, d + reach]
-    return float(np.sum(table[lo : hi + 1] * (in_a[:, None] & partner)))
+def _banded(table: np.ndarray) -> np.ndarray:
+    """The dense (n, n) matrix D[i, i + d] = table[i, d + R] of a pair-sum table (n, 2R + 1)
+    (:meth:`ridepsd.estimation.spectra.WelchCovariance.pair_sums`), zero beyond its reach."""
+    n, width = table.shape
+    reach = (width - 1) // 2
+    dense = np.zeros((n, n + 2 * reach))
+    rows = np.arange(n)[:, None]
+    dense[rows, rows + np.arange(width)[None, :]] = table  # column j + R holds bin j
+    return dense[:, reach : reach + n]
+
+
+def _membership(bands, rows: int) -> np.ndarray:
+    """M (n_bands, rows): 1 / bins of the band at its bins (those below ``rows``), so that
+    M D M^T is the covariance of the band means."""
+    m = np.zeros((len(bands), rows))
+    for k, band in enumerate(bands):
+        bins = band.bin_index[band.bin_index < rows]
+        m[k, bins] = 1.0 / band.bin_index.size
+    return m
 
 
 def _band_covariance(bands, theta: float) -> np.ndarray:
     """Covariance of the band means (n_bands, n_bands) at roughness scale ``theta``
-    (:class:`ridepsd.estimation.spectra.WelchCovariance`). Bands of two channels on the
-    same bin grid are taken as fully coherent (one irregularity drives both: the
-    geometric mean of their covariances), on different grids as independent."""
-    tables = {}
-    for band in bands:
-        key = id(band.covariance)
-        if key not in tables:
-            tables[key] = band.covariance.pair_sums(theta)
-    n = len(bands)
-    cov = np.zeros((n, n))
-    reach = 2 * KERNEL_BINS
-    for i, bi in enumerate(bands):
-        for j in range(i, n):
-            bj = bands[j]
-            lo_i, hi_i = bi.bin_index[0], bi.bin_index[-1]
-            if bj.bin_index[0] - hi_i > reach or lo_i - bj.bin_index[-1] > reach:
-                continue  # too far apart on one grid: uncorrelated (other grids: independent)
-            ti, tj = tables[id(bi.covariance)], tables[id(bj.covariance)]
-            if ti is not tj:
-                si, sj = bi.covariance.spectrum, bj.covariance.spectrum
-                if (si.nperseg, si.sample_rate_hz) != (sj.nperseg, sj.sample_rate_hz):
+    (:class:`ridepsd.estimation.spectra.WelchCovariance`): M D M^T per pair of bin grids.
+    Bands of two channels on the same bin grid are taken as fully coherent (one
+    irregularity drives both: the geometric mean of their covariances), on different grids
+    as independent."""
+    groups: dict[int, list[int]] = {}
+    for k, band in enumerate(bands):
+        groups.setdefault(id(band.covariance), []).append(k)
+    first = {key: bands[members[0]].covariance for key, members in groups.items()}
+    tables = {key: welch.pair_sums(theta) for key, welch in first.items()}
+    cov = np.zeros((len(bands), len(bands)))
+    keys = list(groups)
+    for x, key_a in enumerate(keys):
+        for key_b in keys[x:]:
+            table = tables[key_a]
+            if key_b != key_a:
+                sa, sb = first[key_a].spectrum, first[key_b].spectrum
+                if (sa.nperseg, sa.sample_rate_hz) != (sb.nperseg, sb.sample_rate_hz):
                     continue
-                rows = min(ti.shape[0], tj.shape[0])
-                ti = tj = np.sqrt(ti[:rows] * tj[:rows])
-            total = _pair_total(ti, bi.bin_index, bj.bin_index)
-            cov[i, j] = cov[j, i] = total / (bi.bin_index.size * bj.bin_index.size)
+                rows = min(table.shape[0], tables[key_b].shape[0])
+                table = np.sqrt(table[:rows] * tables[key_b][:rows])
+            dense = _banded(table)
+            a, b = groups[key_a], groups[key_b]
+            m_a = _membership([bands[k] for k in a], dense.shape[0])
+            m_b = _membership([bands[k] for k in b], dense.shape[0])
+            block = m_a @ dense @ m_b.T
+            cov[np.ix_(a, b)] = block
+            cov[np.ix_(b, a)] = block.T
     return cov
 
 
