@@ -23,3 +23,13 @@ ride_monitor:
     f_max_hz: 2000.0
     n_frequencies: 1200
     channels: ""               # comma-separated; empty: all
+    # measured accelerations (optional): the channels, each with its sensor, e.g.
+    # measured_channels: "body_acc,bogie1_acc,wheel1_acc"
+    # measured.body_acc.kind: "imu"            # sensor_msgs/Imu, one sample per message
+    # measured.body_acc.sample_rate_hz: 256.0
+    # measured.wheel1_acc.kind: "batch"        # sensor_msgs/LaserScan batches (README)
+    # measured.wheel1_acc.sample_rate_hz: 2048.0
+    # measured.wheel1_acc.full_scale_mps2: 1000.0
+    # measured.wheel1_acc.noise_psd: 1.0e-4    # (m/s^2)^2/Hz
+    # section_length_m: 200.0
+    # reference_spectrum: "fra4"
