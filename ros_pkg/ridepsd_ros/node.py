@@ -45,6 +45,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, LaserScan
@@ -218,22 +219,20 @@ class RideMonitorNode(Node):
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
-        self.frequency_pub = self.create_publisher(Float64MultiArray, "~/frequencies", latched)
+        self.frequency_pub = self._output(Float64MultiArray, "~/frequencies", latched)
         self.psd_pubs = {
-            c: self.create_publisher(Float64MultiArray, f"~/psd/{c}", 10) for c in self.channels
+            c: self._output(Float64MultiArray, f"~/psd/{c}", 10) for c in self.channels
         }
-        self.std_pub = self.create_publisher(Float64MultiArray, "~/std", 10)
-        self.std_pubs = {c: self.create_publisher(Float64, f"~/std/{c}", 10) for c in self.channels}
+        self.std_pub = self._output(Float64MultiArray, "~/std", 10)
+        self.std_pubs = {c: self._output(Float64, f"~/std/{c}", 10) for c in self.channels}
         self.comfort_pubs = {
-            name: self.create_publisher(Float64, f"~/comfort/{name}", 10) for name in COMFORT_TOPICS
+            name: self._output(Float64, f"~/comfort/{name}", 10) for name in COMFORT_TOPICS
         }
-        self.unloading_pub = self.create_publisher(
-            Float64MultiArray, "~/comfort/unloading_ratio_peak", 10
-        )
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.unloading_pub = self._output(Float64MultiArray, "~/comfort/unloading_ratio_peak", 10)
+        self.diagnostics_pub = self._output(DiagnosticArray, "/diagnostics", 10)
         self.observation = self._build_observation()
         self.measured_pubs = {
-            topic: self.create_publisher(Float64MultiArray, topic, 10)
+            topic: self._output(Float64MultiArray, topic, 10)
             for topic in measured_output_topics(self.measured_inputs, self.get_name())
         }
         self.measured_taken: Counter = Counter()  # measured messages handled, per channel
@@ -270,6 +269,18 @@ class RideMonitorNode(Node):
         )
 
     # ---- set-up -------------------------------------------------------------------
+    def _output(self, msg_type, topic: str, qos):
+        """An output publisher without rclpy's default QoS-event handlers: each adds a
+        waitable that every spin rebuilds, and with the node's ~40 outputs they doubled
+        its CPU per input message (scripts/bench_observer.py). A subscriber with an
+        incompatible QoS is still told so by its own side's handler."""
+        return self.create_publisher(
+            msg_type,
+            topic,
+            qos,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
+        )
+
     def _refuse_unknown_parameters(self) -> None:
         """A parameter given on the command line or in a params file that this node does
         not declare is a typo (``speed_grid_kmh`` for ``speeds_kmh``): rclpy would ignore
