@@ -50,6 +50,13 @@ def main():
     parser.add_argument("--fault", type=float, default=1.0, help="secondary damping factor")
     parser.add_argument("--seed", type=int, default=11)
     parser.add_argument(
+        "--hold",
+        type=int,
+        default=1,
+        help="sections each roughness value is held for (steps between sections are seen "
+        "by the car body for a while after them: the summary splits the flags)",
+    )
+    parser.add_argument(
         "--calibration",
         help="summary.json of a healthy run: use its gains (a fault run must not calibrate "
         "on its own faulty vehicle)",
@@ -58,7 +65,7 @@ def main():
     params = monitor_parameters()
     speeds = [float(v) / 3.6 for v in args.speeds_kmh.split(",")]
     route = [
-        RouteSection(v, THETAS[(i * args.sections + j) % len(THETAS)])
+        RouteSection(v, THETAS[((i * args.sections + j) // args.hold) % len(THETAS)])
         for i, v in enumerate(speeds)
         for j in range(args.sections)
     ]
@@ -114,11 +121,29 @@ def main():
         "inside_95": float(np.mean(inside)),
         "class_right": float(np.mean(right)),
         "fault_flags": float(np.mean([e.fault for e in estimates])),
+        # sections whose predecessor had another roughness or speed, and the others
+        **_split_flags(estimates, truth),
         "mean_z": float(np.mean(shifts)),
         "secondary_damping_factor": args.fault,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary, indent=1))
+
+
+def _split_flags(estimates, truth) -> dict:
+    """Fault flags in sections right after a roughness or speed step, and elsewhere."""
+    after, steady = [], []
+    for e in estimates:
+        k = e.section.index
+        step = k == 0 or (truth.theta[k], truth.speed_mps[k]) != (
+            truth.theta[k - 1],
+            truth.speed_mps[k - 1],
+        )
+        (after if step else steady).append(e.fault)
+    return {
+        "fault_flags_after_step": [int(sum(after)), len(after)],
+        "fault_flags_steady": [int(sum(steady)), len(steady)],
+    }
 
 
 if __name__ == "__main__":

@@ -104,7 +104,7 @@ def assert_live_equals_offline(bag, predictor, tmp_path, rate):
 BUNDLED = Path(__file__).resolve().parent.parent / "bags"
 
 
-@pytest.mark.parametrize("rate", [10.0, 100.0])
+@pytest.mark.parametrize("rate", [20.0, 100.0])  # run_a at 20x: 17 s of pacing
 @pytest.mark.parametrize("which", ["run_a", "awkward_b", "synthetic"])
 def test_live_replay_publishes_what_offline_analysis_publishes(
     wide_predictor, tmp_path, which, rate
@@ -116,7 +116,16 @@ def test_live_replay_publishes_what_offline_analysis_publishes(
 def test_live_replay_at_real_time_publishes_what_offline_analysis_publishes(
     wide_predictor, tmp_path
 ):
-    # rate 1 on the 60 s bag; run_a at rate 1 (340 s) is the slow test below
+    # rate 1 on the 8 s synthetic drive (every kind of bad input, three class changes);
+    # awkward_b and run_a at rate 1 (60 s, 340 s) are the slow tests below
+    bag = _synthetic_bag(tmp_path / "drive")
+    assert_live_equals_offline(bag, wide_predictor, tmp_path, 1.0)
+
+
+@pytest.mark.slow
+def test_awkward_b_at_real_time_publishes_what_offline_analysis_publishes(
+    wide_predictor, tmp_path
+):
     assert_live_equals_offline(BUNDLED / "awkward_b", wide_predictor, tmp_path, 1.0)
 
 
