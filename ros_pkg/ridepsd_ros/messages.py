@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import array
+
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
@@ -20,13 +22,19 @@ __all__ = [
 ]
 
 
+def _doubles(values: np.ndarray) -> array.array:
+    """The values as the array.array rclpy stores a float64[] field in: taken as it is,
+    where a list is checked element by element (58 against 4 us for 1800 values)."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
 def _array(values: np.ndarray, label: str) -> Float64MultiArray:
     values = np.asarray(values, dtype=float)
     layout = MultiArrayLayout(
         dim=[MultiArrayDimension(label=label, size=values.size, stride=values.size)],
         data_offset=0,
     )
-    return Float64MultiArray(layout=layout, data=values.tolist())
+    return Float64MultiArray(layout=layout, data=_doubles(values))
 
 
 def table_message(dims: list, values: np.ndarray) -> Float64MultiArray:
@@ -42,7 +50,7 @@ def table_message(dims: list, values: np.ndarray) -> Float64MultiArray:
         ],
         data_offset=0,
     )
-    return Float64MultiArray(layout=layout, data=values.tolist())
+    return Float64MultiArray(layout=layout, data=_doubles(values))
 
 
 def frequencies_message(frequencies_hz: np.ndarray) -> Float64MultiArray:
