@@ -123,9 +123,7 @@ def test_live_replay_at_real_time_publishes_what_offline_analysis_publishes(
 
 
 @pytest.mark.slow
-def test_awkward_b_at_real_time_publishes_what_offline_analysis_publishes(
-    wide_predictor, tmp_path
-):
+def test_awkward_b_at_real_time_publishes_what_offline_analysis_publishes(wide_predictor, tmp_path):
     assert_live_equals_offline(BUNDLED / "awkward_b", wide_predictor, tmp_path, 1.0)
 
 

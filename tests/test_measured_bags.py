@@ -120,6 +120,24 @@ def _assert_live_equals_offline(bag, predictor, tmp_path):
     return live, offline, inputs
 
 
+def _measured_statuses(outputs):
+    with AnyReader([outputs], default_typestore=TYPESTORE) as reader:
+        return [
+            status
+            for c, _, raw in reader.messages()
+            if c.topic == "/diagnostics"
+            for status in reader.deserialize(raw, c.msgtype).status
+            if status.name == "ridepsd: measured ride"
+        ]
+
+
+def test_live_node_on_the_damper_bag_publishes_the_core_estimates_and_an_error(predictor, tmp_path):
+    live, offline, _inputs = _assert_live_equals_offline(DAMPER, predictor, tmp_path)
+    assert [e.fault for e in live.estimates] == [e.fault for e in offline.estimates]
+    # diagnostics: ERROR (level 2) once a section's vehicle test fails
+    assert any(s.level == 2 for s in _measured_statuses(tmp_path / "live" / "outputs"))
+
+
 def test_live_node_publishes_per_section_what_the_core_estimates(predictor, tmp_path):
     live, offline, _inputs = _assert_live_equals_offline(HEALTHY, predictor, tmp_path)
     assert len(live.estimates) == 12
@@ -136,14 +154,7 @@ def test_live_node_publishes_per_section_what_the_core_estimates(predictor, tmp_
     assert (tmp_path / "live" / "estimate" / "roughness.png").read_bytes()[:4] == b"\x89PNG"
     # diagnostics: the measured side's status with the last section's figures, never
     # ERROR on the healthy vehicle
-    with AnyReader([tmp_path / "live" / "outputs"], default_typestore=TYPESTORE) as reader:
-        statuses = [
-            status
-            for c, _, raw in reader.messages()
-            if c.topic == "/diagnostics"
-            for status in reader.deserialize(raw, c.msgtype).status
-            if status.name == "ridepsd: measured ride"
-        ]
+    statuses = _measured_statuses(tmp_path / "live" / "outputs")
     with_figures = [s for s in statuses if any(v.key == "most probable class" for v in s.values)]
     assert with_figures and all(s.level != 2 for s in statuses)
 
