@@ -167,6 +167,15 @@ def test_samples_without_speed_do_not_accumulate():
     assert observer.counts["wheel1_acc:outside_sections"] >= 96 * FS
 
 
+def test_the_observer_docstring_examples_run():
+    import doctest
+
+    import ridepsd.online.observer as module
+
+    failed, attempted = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert attempted > 0 and failed == 0
+
+
 def test_an_estimated_class_is_used_until_a_class_input_arrives():
     monitor = Monitor()
     monitor.on_speed(0.0, 30.0)

@@ -422,6 +422,30 @@ class Observation:
     gains : callable
         Gain source, ``speed_mps -> UnitGains`` (e.g. :meth:`Predictor.unit_gains`).
     params : ModelParameters
+
+    Examples
+    --------
+    A synthetic record of three 200 m sections at 30 m/s (A_v 1.27 x fra4's: class 3),
+    sent as 1 s batches with the speed at 10 Hz; the third section would close with the
+    next data:
+
+    >>> from ridepsd import monitor_parameters
+    >>> from ridepsd.estimation.models import fixed_gains
+    >>> from ridepsd.estimation.synthesis import RouteSection, synthesize_route
+    >>> params = monitor_parameters()
+    >>> gains = fixed_gains(params)
+    >>> record, truth = synthesize_route([RouteSection(30.0, 1.27)] * 3, gains, seed=1)
+    >>> settings = ObserverSettings(streams={c: StreamSpec(2048.0) for c in record.channels})
+    >>> observation = Observation(settings, gains, params)
+    >>> found = []
+    >>> for i in range(0, record.n_samples, 2048):
+    ...     t0 = float(record.time_s[i])
+    ...     for k in range(10):
+    ...         found += observation.on_speed(t0 + 0.1 * k, 30.0)
+    ...     for name, x in record.channels.items():
+    ...         found += observation.on_samples(name, t0, 2048.0, x[i : i + 2048])
+    >>> [(e.section.index, e.roughness.most_probable_class) for e in found]
+    [(0, 3), (1, 3)]
     """
 
     def __init__(self, settings: ObserverSettings, gains: GainSource, params: ModelParameters):
