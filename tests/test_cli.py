@@ -178,8 +178,19 @@ def test_precompute_refuses_a_bad_speed_grid(capsys):
 def test_ridepsd_bag_reaches_the_ros_package_bag_tools(tmp_path, capsys):
     pytest.importorskip("rosbags")
     assert main(["bag", "generate", str(tmp_path)]) == 0
-    assert {p.name for p in tmp_path.iterdir()} == {"run_a", "awkward_b"}
+    names = {"run_a", "awkward_b", "measured_healthy", "measured_damper"}
+    assert {p.name for p in tmp_path.iterdir()} == names
     assert "wrote" in capsys.readouterr().out
+    # the generator is seeded: the committed measured bags are what it writes, to the byte
+    from ridepsd_ros.bags import read_messages
+
+    bags = Path(__file__).resolve().parent.parent / "bags"
+    for name in ("measured_healthy", "measured_damper"):
+        fresh, committed = read_messages(tmp_path / name), read_messages(bags / name)
+        assert fresh.messages == committed.messages, name
+        assert (tmp_path / name / "truth.json").read_text() == (
+            bags / name / "truth.json"
+        ).read_text()
 
 
 def test_help_lists_the_bag_command_of_the_ros_package(capsys):
