@@ -27,6 +27,7 @@ ride_monitor:
     # measured_channels: "body_acc,bogie1_acc,wheel1_acc"
     # measured.body_acc.kind: "imu"            # sensor_msgs/Imu, one sample per message
     # measured.body_acc.sample_rate_hz: 256.0
+    # measured.body_acc.position_m: 0.0      # ahead of the body centre (needs the pivots)
     # measured.wheel1_acc.kind: "batch"        # sensor_msgs/LaserScan batches (README)
     # measured.wheel1_acc.sample_rate_hz: 2048.0
     # measured.wheel1_acc.full_scale_mps2: 1000.0

@@ -419,3 +419,19 @@ def test_gains_blended_at_fixed_wavenumber_match_the_model_between_lattice_speed
         assert error.max() < 5e-3, channel
         # taking the nearest lattice speed as it is puts the fringes 0.5 % off in f
         assert np.abs(_band_means(nearest, channel, *band) / reference - 1).max() > 2e-2
+
+
+def test_car_body_gains_at_any_position_equal_the_transfer_function_there(params):
+    from ridepsd.estimation.models import positioned_gains
+    from ridepsd.solvers.fixed import fixed_transfer_functions
+
+    l_c = 0.5 * params.vehicle.bogie_spacing_m
+    x = -3.7  # a sensor 3.7 m behind the car body's centre
+    gains = positioned_gains(fixed_gains(params), x, l_c)(30.0)
+    # independently: the complex transfer functions of bounce and pitch, combined
+    h = fixed_transfer_functions(params, 30.0, gains.frequencies_hz)
+    direct = np.abs(h["body_acc"] + x * h["body_pitch_acc"]) ** 2
+    # PSD-only identity, exact: rounding only (the cancellation near pitch nulls aside)
+    np.testing.assert_allclose(
+        gains.gains["body_acc"], direct, rtol=1e-8, atol=1e-12 * direct.max()
+    )

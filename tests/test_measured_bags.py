@@ -17,7 +17,7 @@ from ridepsd.online.observer import Observation
 from ridepsd.online.predictor import Predictor, PredictorConfig
 from ridepsd_ros.bags import TYPESTORE, analyze_bag, read_messages
 from ridepsd_ros.main_job import run
-from ridepsd_ros.measured import observer_settings, section_arrays
+from ridepsd_ros.measured import gain_source, observer_settings, section_arrays
 from ridepsd_ros.measured_bags import observe_bag, read_measured_inputs
 from ridepsd_ros.topics import measured_output_topics, output_topics, roughness_topic
 
@@ -41,7 +41,8 @@ def predictor(params, tmp_path_factory):
 
 def _observation(predictor, bag):
     inputs = read_measured_inputs(bag)
-    return inputs, Observation(observer_settings(inputs), predictor.unit_gains, predictor.params)
+    gains = gain_source(predictor, inputs)
+    return inputs, Observation(observer_settings(inputs), gains, predictor.params)
 
 
 def _inside(estimates, truth):
@@ -224,3 +225,30 @@ def test_bad_measured_input_is_counted_and_never_published(predictor, tmp_path):
         for name, spectrum in e.section.spectra.items():
             assert np.all(np.isfinite(spectrum.psd)), name
     assert any("body_acc:offset" in e.section.discarded for e in live.estimates)
+
+
+def test_a_car_body_sensor_off_the_centre_needs_the_pivot_channels(predictor):
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from ridepsd_ros.node import RideMonitorNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    overrides = [
+        Parameter("measured_channels", value="body_acc"),
+        Parameter("measured.body_acc.position_m", value=4.0),
+    ]
+    try:
+        # the predictor here computes the centre only: refused at start, naming what to add
+        with pytest.raises(ValueError, match="body_front_acc"):
+            RideMonitorNode(predictor=predictor, context=context, parameter_overrides=overrides)
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_only_the_car_body_sensor_may_be_placed():
+    from ridepsd_ros.measured import MeasuredInput
+
+    with pytest.raises(ValueError, match="only the car body"):
+        MeasuredInput("wheel1_acc", "/w", "batch", "w", 2048.0, position_m=1.0)

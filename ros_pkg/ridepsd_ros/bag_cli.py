@@ -21,7 +21,7 @@ from ridepsd.online.predictor import DEFAULT_SPEEDS
 from ridepsd.progress import ProgressBar
 
 from .bags import BagError, analyze_bag, plot_analysis, read_inputs, write_demo_bags
-from .measured import observer_settings
+from .measured import gain_source, observer_settings
 from .measured_bags import estimate_summary, read_measured_inputs, write_estimate
 
 __all__ = ["main"]
@@ -80,9 +80,6 @@ def main(argv: list[str] | None = None) -> int:
         # everything that can be checked is checked before the (long) precompute
         inputs = read_inputs(args.in_bag, args.speed_topic, args.class_topic)
         measured = read_measured_inputs(args.in_bag)
-        missing = [c for c in measured if c not in config.channels]
-        if missing:
-            raise BagError(f"{args.in_bag}: measured channels {missing} are not predicted")
         if inputs.damage:
             print(f"ridepsd-bag: warning: {inputs.damage}", file=sys.stderr)
         if Path(args.out).exists():
@@ -95,14 +92,15 @@ def main(argv: list[str] | None = None) -> int:
         if problem:
             raise BagError(f"{problem}; give a writable folder with --cache-dir")
         check_spectrum_family(args.spectrum)
-        with ProgressBar(0, "precompute", "speeds") as bar:
-            predictor.prepare(jobs=args.jobs, progress=bar.progress)
         observation = None
-        if measured:
+        if measured:  # the predictor must give what the sensors measure
             from ridepsd.online.observer import Observation
 
             settings = observer_settings(measured)
-            observation = Observation(settings, predictor.unit_gains, predictor.params)
+            gains = gain_source(predictor, measured)
+            observation = Observation(settings, gains, predictor.params)
+        with ProgressBar(0, "precompute", "speeds") as bar:
+            predictor.prepare(jobs=args.jobs, progress=bar.progress)
         analysis = analyze_bag(
             args.in_bag,
             args.out,

@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ridepsd.estimation.models import positioned_gains
 from ridepsd.estimation.roughness import EstimatorOptions, SectionEstimate
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.online.observer import ObserverSettings, StreamSpec
@@ -54,6 +55,7 @@ __all__ = [
     "KINDS",
     "InputRejected",
     "MeasuredInput",
+    "gain_source",
     "observer_settings",
     "samples_of",
     "section_arrays",
@@ -93,6 +95,9 @@ class MeasuredInput:
         Sensor noise floor, (m/s²)²/Hz, white.
     gravity_mps2 : float
         Subtracted from ``imu`` samples.
+    position_m : float
+        Car body only: the sensor's position ahead of the body's centre, m (backwards
+        negative; 0: above the centre, the ``body_acc`` channel).
     """
 
     channel: str
@@ -103,6 +108,7 @@ class MeasuredInput:
     full_scale_mps2: float | None = None
     noise_psd: float = 0.0
     gravity_mps2: float = GRAVITY_MPS2
+    position_m: float = 0.0
 
     def __post_init__(self):
         if self.channel not in MEASURABLE_CHANNELS:
@@ -116,6 +122,11 @@ class MeasuredInput:
             raise ValueError(f"{self.channel}: sample_rate_hz {self.sample_rate_hz!r}: need > 0")
         if self.noise_psd < 0:
             raise ValueError(f"{self.channel}: noise_psd {self.noise_psd!r}: need >= 0")
+        if self.position_m and self.channel != "body_acc":
+            raise ValueError(
+                f"{self.channel}: position_m {self.position_m!r}: only the car body's sensor "
+                "(body_acc) may sit anywhere; the others are where the model has them"
+            )
 
     @property
     def msgtype(self) -> str:
@@ -132,6 +143,28 @@ def observer_settings(inputs: dict, **options) -> ObserverSettings:
         estimator=replace(estimator, noise_psd=noise),
         **options,
     )
+
+
+def gain_source(predictor, inputs: dict):
+    """The gains an observation of ``inputs`` uses: the predictor's period means
+    (:meth:`ridepsd.online.predictor.Predictor.unit_gains`), the car body's at its
+    sensor's position (:func:`ridepsd.estimation.models.positioned_gains`). Raises
+    ValueError naming what the predictor lacks."""
+    missing = [c for c in inputs if c not in predictor.config.channels]
+    body = inputs.get("body_acc")
+    if body is not None and body.position_m:
+        missing += [
+            c for c in ("body_front_acc", "body_rear_acc") if c not in predictor.config.channels
+        ]
+    if missing:
+        raise ValueError(
+            f"measured channels need {missing} among the predictor's channels "
+            f"{list(predictor.config.channels)}: add them to 'channels'"
+        )
+    if body is None or not body.position_m:
+        return predictor.unit_gains
+    half = 0.5 * predictor.params.vehicle.bogie_spacing_m
+    return positioned_gains(predictor.unit_gains, body.position_m, half)
 
 
 def _stamp_s(header) -> float:

@@ -68,6 +68,7 @@ from .measured import (
     GRAVITY_MPS2,
     InputRejected,
     MeasuredInput,
+    gain_source,
     observer_settings,
     samples_of,
     section_arrays,
@@ -136,6 +137,11 @@ def _measured_defaults(channel: str) -> dict:
         "full_scale_mps2": (0.0, "sensor range, m/s^2; 0: saturation found from runs"),
         "noise_psd": (DEFAULT_NOISE_PSD.get(channel, 0.0), "sensor noise floor, (m/s^2)^2/Hz"),
         "gravity_mps2": (GRAVITY_MPS2, "subtracted from imu samples, m/s^2"),
+        "position_m": (
+            0.0,
+            "car body only: the sensor's position ahead of the body centre, m (off the "
+            "centre: body_front_acc and body_rear_acc must be among 'channels')",
+        ),
     }
 
 
@@ -322,6 +328,7 @@ class RideMonitorNode(Node):
                 full_scale_mps2=float(values["full_scale_mps2"]) or None,
                 noise_psd=float(values["noise_psd"]),
                 gravity_mps2=float(values["gravity_mps2"]),
+                position_m=float(values["position_m"]),
             )
         return inputs
 
@@ -329,18 +336,13 @@ class RideMonitorNode(Node):
         """The measured side (None without measured channels): the predictor's gains."""
         if not self.measured_inputs:
             return None
-        missing = [c for c in self.measured_inputs if c not in self.predictor.config.channels]
-        if missing:
-            raise ValueError(
-                f"measured channels {missing} are not among the predictor's channels "
-                f"{list(self.predictor.config.channels)}: add them to 'channels'"
-            )
+        gains = gain_source(self.predictor, self.measured_inputs)  # ValueError: refused
         settings = observer_settings(
             self.measured_inputs,
             sections=SectionOptions(section_length_m=self.get_parameter("section_length_m").value),
             estimator=EstimatorOptions(spectrum=self.get_parameter("reference_spectrum").value),
         )
-        return Observation(settings, self.predictor.unit_gains, self.params)
+        return Observation(settings, gains, self.params)
 
     def _build_predictor(self) -> Predictor:
         path = self.get_parameter("params_file").value

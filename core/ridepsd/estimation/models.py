@@ -35,6 +35,7 @@ __all__ = [
     "fixed_gains",
     "gain_grid",
     "moving_gains",
+    "positioned_gains",
 ]
 
 
@@ -100,6 +101,48 @@ def blend_gains(nodes: list[tuple[UnitGains, float]], speed_mps: float) -> UnitG
         total = total + weight * interpolate_rows(np.log(gains.frequencies_hz), rows, at)
     total = np.maximum(total, 0.0)
     return UnitGains(float(speed_mps), frequencies, dict(zip(names, total, strict=True)))
+
+
+def positioned_gains(source: GainSource, position_m: float, half_spacing_m: float) -> GainSource:
+    """``source`` with ``body_acc`` replaced by the car body's vertical acceleration at
+    ``position_m`` ahead of its centre (m, backwards negative), z + x phi.
+
+    From the PSDs above the pivots, S_f = |a + b|² and S_r = |a - b|² (a = H_z,
+    b = l_c H_phi, l_c = ``half_spacing_m``), and at the centre S_c = |a|²: |b|² =
+    (S_f + S_r) / 2 - S_c and Re(a b*) = (S_f - S_r) / 4, so that with u = x / l_c
+
+        S(x) = S_c + u (S_f - S_r) / 2 + u² ((S_f + S_r) / 2 - S_c),
+
+    exact for any linear model and for period means (they are second moments too).
+    ``source`` must give ``body_acc``, ``body_front_acc`` and ``body_rear_acc``.
+
+    Examples
+    --------
+    >>> from ridepsd import monitor_parameters
+    >>> params = monitor_parameters()
+    >>> l_c = 0.5 * params.vehicle.bogie_spacing_m
+    >>> at_pivot = positioned_gains(fixed_gains(params), l_c, l_c)(30.0)
+    >>> bool(np.allclose(at_pivot.gains["body_acc"], at_pivot.gains["body_front_acc"]))
+    True
+    """
+    if not half_spacing_m > 0:
+        raise ValueError(f"half_spacing_m = {half_spacing_m!r}: need > 0")
+    u = float(position_m) / half_spacing_m
+
+    def positioned(speed_mps: float) -> UnitGains:
+        gains = source(speed_mps)
+        missing = {"body_acc", "body_front_acc", "body_rear_acc"} - set(gains.gains)
+        if missing:
+            raise ValueError(
+                f"a car-body sensor off the centre needs the gains of {sorted(missing)} too"
+            )
+        c, f, r = (gains.gains[k] for k in ("body_acc", "body_front_acc", "body_rear_acc"))
+        at = c + u * 0.5 * (f - r) + u * u * (0.5 * (f + r) - c)
+        return UnitGains(
+            gains.speed_mps, gains.frequencies_hz, {**gains.gains, "body_acc": np.maximum(at, 0.0)}
+        )
+
+    return positioned
 
 
 def _check_speed(speed_mps: float) -> None:
