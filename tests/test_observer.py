@@ -184,3 +184,19 @@ def test_an_estimated_class_is_used_until_a_class_input_arrives():
     monitor.on_class(2.0, 5)
     assert monitor.on_estimated_class(3.0, 2).action == "ignored"
     assert monitor.track_class == 5
+
+
+def test_sections_waiting_for_gains_that_never_come_stay_bounded(record, params):
+    from ridepsd.errors import NotPreparedError
+    from ridepsd.online.observer import MAX_WAITING, Observation
+
+    def never_ready(speed_mps):
+        raise NotPreparedError("the precompute failed")
+
+    closed = _feed(Observer(_settings(record.channels)), record)
+    observation = Observation(_settings(record.channels), never_ready, params)
+    for _ in range(MAX_WAITING + 5):
+        observation._wait(closed[:1])
+    assert observation.estimate_pending() == []  # nothing estimated, nothing lost yet...
+    assert len(observation.pending) == MAX_WAITING  # ...but only the newest kept
+    assert observation.counts["sections_dropped_waiting"] == 5

@@ -405,6 +405,9 @@ def estimate_observed(
     return None
 
 
+MAX_WAITING = 100  # closed sections kept while their gains are not ready (20 km of track)
+
+
 class Observation:
     """An :class:`Observer` and the estimation of the sections it closes: what the node
     and offline bag analysis both run.
@@ -463,13 +466,22 @@ class Observation:
 
     def on_speed(self, time_s: float, speed_mps: float) -> list[SectionEstimate]:
         """A speed message; the sections estimated now."""
-        self.pending += self.observer.on_speed(time_s, speed_mps)
+        self._wait(self.observer.on_speed(time_s, speed_mps))
         return self.estimate_pending()
 
     def on_samples(self, name: str, start_s: float, sample_rate_hz: float, values):
         """A batch of samples; the sections estimated now."""
-        self.pending += self.observer.on_samples(name, start_s, sample_rate_hz, values)
+        self._wait(self.observer.on_samples(name, start_s, sample_rate_hz, values))
         return self.estimate_pending()
+
+    def _wait(self, closed: list[SectionSpectra]) -> None:
+        """Queue closed sections; beyond :data:`MAX_WAITING` (the grid never comes: a
+        failed precompute) the oldest are dropped and counted, so memory stays bounded."""
+        self.pending += closed
+        excess = len(self.pending) - MAX_WAITING
+        if excess > 0:
+            self.counts["sections_dropped_waiting"] += excess
+            del self.pending[:excess]
 
     def reject(self, name: str, reason: str) -> None:
         """Count a message of ``name`` refused before it reached the observer."""
