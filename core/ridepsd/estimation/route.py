@@ -136,7 +136,7 @@ class RouteEstimate:
         )
         if truth is not None:
             edges = np.append(truth.start_m, truth.end_m[-1]) / 1e3
-            top.stairs(truth.a_v, edges, color="k", lw=1.2, label="truth")
+            top.stairs(truth.a_v, edges, baseline=None, color="k", lw=1.2, label="truth")
         faults = [s for s in done if s.fault]
         if faults:
             x = [0.5 * (s.section.start_m + s.section.end_m) / 1e3 for s in faults]
