@@ -118,7 +118,9 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         estimates = []
 
         def on_roughness(message: Float64MultiArray) -> None:
-            estimate = node.last_estimate  # lock-step: the section just published
+            # the estimate this message was built from (one input may complete two sections)
+            index = int(message.data[0])
+            estimate = next(e for e in node.recent_estimates if e.section.index == index)
             estimates.append(estimate)
             r, s = estimate.roughness, estimate.section
             low, high = r.intervals[0.95]

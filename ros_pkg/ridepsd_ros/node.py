@@ -34,7 +34,7 @@ import difflib
 import signal
 import sys
 import threading
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 
 import rclpy
@@ -243,6 +243,8 @@ class RideMonitorNode(Node):
         }
         self.measured_taken: Counter = Counter()  # measured messages handled, per channel
         self.last_estimate = None
+        # the latest published section estimates (bounded), for in-process listeners
+        self.recent_estimates: deque = deque(maxlen=64)
         for spec in self.measured_inputs.values():
             reliable = QoSProfile(
                 depth=max(INPUT_DEPTH, int(2 * spec.sample_rate_hz)),  # >= 2 s of samples
@@ -460,6 +462,7 @@ class RideMonitorNode(Node):
         no class input is present."""
         for estimate in estimates:
             self.last_estimate = estimate
+            self.recent_estimates.append(estimate)
             for topic, (dims, values) in section_arrays(estimate, self.get_name()).items():
                 self._publish(self.measured_pubs[topic], messages.table_message(dims, values))
             self._act(
