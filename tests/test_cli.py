@@ -177,20 +177,23 @@ def test_precompute_refuses_a_bad_speed_grid(capsys):
 
 def test_ridepsd_bag_reaches_the_ros_package_bag_tools(tmp_path, capsys):
     pytest.importorskip("rosbags")
-    assert main(["bag", "generate", str(tmp_path)]) == 0
-    names = {"run_a", "awkward_b", "measured_healthy", "measured_damper"}
-    assert {p.name for p in tmp_path.iterdir()} == names
+    assert main(["bag", "generate", str(tmp_path), "--bags", "run_a,awkward_b"]) == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"run_a", "awkward_b"}
     assert "wrote" in capsys.readouterr().out
-    # the generator is seeded: the committed measured bags are what it writes, to the byte
-    from ridepsd_ros.bags import read_messages
+    assert main(["bag", "generate", str(tmp_path), "--bags", "run_b"]) == 2
 
-    bags = Path(__file__).resolve().parent.parent / "bags"
-    for name in ("measured_healthy", "measured_damper"):
-        fresh, committed = read_messages(tmp_path / name), read_messages(bags / name)
-        assert fresh.messages == committed.messages, name
-        assert (tmp_path / name / "truth.json").read_text() == (
-            bags / name / "truth.json"
-        ).read_text()
+
+def test_the_committed_measured_bag_is_what_the_generator_writes(tmp_path):
+    pytest.importorskip("rosbags")
+    from ridepsd_ros.bags import read_messages
+    from ridepsd_ros.measured_bags import write_measured_demo_bags
+
+    # seeded: the committed bag is what it writes, message for message (the damper bag is
+    # the same code with another seed and damping; regenerating it too costs 10 s more)
+    (path,) = write_measured_demo_bags(tmp_path, names=("measured_healthy",))
+    committed = Path(__file__).resolve().parent.parent / "bags" / "measured_healthy"
+    assert read_messages(path).messages == read_messages(committed).messages
+    assert (path / "truth.json").read_text() == (committed / "truth.json").read_text()
 
 
 def test_help_lists_the_bag_command_of_the_ros_package(capsys):

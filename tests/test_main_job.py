@@ -145,12 +145,12 @@ def busy_cores():
         spinner.wait()
 
 
-@pytest.mark.parametrize("which", ["run_a", "awkward_b"])
 def test_a_saturated_cpu_and_an_impossible_rate_change_nothing(
-    wide_predictor, tmp_path, busy_cores, which
+    wide_predictor, tmp_path, busy_cores
 ):
     # 10^6 x real time cannot be served: the replay must slow down, not drop or merge
-    live = assert_live_equals_offline(BUNDLED / which, wide_predictor, tmp_path, 1e6)
+    # (awkward_b: every kind of bad input; run_a under load is scripts/load_test.py's)
+    live = assert_live_equals_offline(BUNDLED / "awkward_b", wide_predictor, tmp_path, 1e6)
     assert live.replay["rate_effective"] < 1e6
 
 

@@ -37,6 +37,11 @@ def main(argv: list[str] | None = None) -> int:
         help="write the demo bags run_a, awkward_b, measured_healthy and measured_damper",
     )
     generate.add_argument("directory")
+    generate.add_argument(
+        "--bags",
+        default="run_a,awkward_b,measured_healthy,measured_damper",
+        help="which (comma-separated; the measured ones take about 10 s each)",
+    )
     analyze = commands.add_parser("analyze", help="run a bag through the node's logic offline")
     analyze.add_argument("in_bag")
     analyze.add_argument("--out", required=True, help="output bag (must not exist)")
@@ -67,9 +72,19 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in ("play", "record"):
             return _live(args, ros_args)
         if args.command == "generate":
-            from .measured_bags import write_measured_demo_bags
+            from .measured_bags import DEMO_SEEDS, write_measured_demo_bags
 
-            for path in write_demo_bags(args.directory) + write_measured_demo_bags(args.directory):
+            names = [n.strip() for n in args.bags.split(",") if n.strip()]
+            unknown = sorted(set(names) - {"run_a", "awkward_b", *DEMO_SEEDS})
+            if unknown:
+                raise BagError(f"--bags: no demo bag {unknown}")
+            written = []
+            if {"run_a", "awkward_b"} & set(names):
+                written += [p for p in write_demo_bags(args.directory) if p.name in names]
+            measured = [n for n in names if n in DEMO_SEEDS]
+            if measured:
+                written += write_measured_demo_bags(args.directory, names=measured)
+            for path in written:
                 print(f"wrote {path}")
             return 0
         from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh

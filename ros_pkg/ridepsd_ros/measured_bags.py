@@ -241,10 +241,14 @@ def demo_inputs() -> dict:
     }
 
 
-def write_measured_demo_bags(directory, params=None) -> list[Path]:
+def write_measured_demo_bags(directory, params=None, names=tuple(DEMO_SEEDS)) -> list[Path]:
     """Write ``measured_healthy`` and ``measured_damper`` (secondary damping halved in the
-    simulated vehicle only) into ``directory``: statistics-tier records through the moving
-    model (:func:`ridepsd.estimation.synthesis.synthesize_route`), seeded."""
+    simulated vehicle only), or those of ``names``, into ``directory``: statistics-tier
+    records through the moving model (:func:`ridepsd.estimation.synthesis.synthesize_route`),
+    seeded."""
+    unknown = sorted(set(names) - set(DEMO_SEEDS))
+    if unknown:
+        raise ValueError(f"no measured demo bag {unknown}; there are {list(DEMO_SEEDS)}")
     from ridepsd.estimation.models import moving_gains
     from ridepsd.estimation.synthesis import RouteSection, synthesize_route
     from ridepsd.model.params import monitor_parameters
@@ -257,7 +261,8 @@ def write_measured_demo_bags(directory, params=None) -> list[Path]:
     ]
     inputs = demo_inputs()
     written = []
-    for name, seed in DEMO_SEEDS.items():
+    for name in names:
+        seed = DEMO_SEEDS[name]
         factor = 0.5 if name == "measured_damper" else 1.0
         damping = params.vehicle.secondary_damping_ns_per_m * factor
         vehicle = params.replace(vehicle__secondary_damping_ns_per_m=damping)
