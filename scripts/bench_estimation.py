@@ -19,9 +19,10 @@ from ridepsd import monitor_parameters
 from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.roughness import EstimatorOptions, estimate_section
 from ridepsd.estimation.spectra import section_spectra
-from ridepsd.estimation.synthesis import RouteSection, synthesize_route
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthesize_route
 
-NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "wheel1_acc": 1e-4}
+# the synthetic sensors' noise floors, (m/s^2)^2/Hz
+NOISE = {c: DEFAULT_NOISE_PSD[c] for c in ("body_acc", "bogie1_acc", "wheel1_acc")}
 
 
 def main():

@@ -22,11 +22,12 @@ from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.route import estimate_record
 from ridepsd.estimation.spectra import SectionOptions
-from ridepsd.estimation.synthesis import random_route, synthesize_route
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, random_route, synthesize_route
 from ridepsd.model.spectra import roughness_class_bounds
 
 SPEEDS_KMH = (40, 70, 100, 140, 180, 220, 260, 300)
-NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "wheel1_acc": 1e-4}
+# the synthetic sensors' noise floors, (m/s^2)^2/Hz
+NOISE = {c: DEFAULT_NOISE_PSD[c] for c in ("body_acc", "bogie1_acc", "wheel1_acc")}
 
 
 def _route(per_speed, seed, low=0.2, high=5.0):

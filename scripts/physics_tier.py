@@ -33,10 +33,11 @@ from ridepsd.estimation.roughness import (
 )
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
-from ridepsd.estimation.synthesis import RouteSection
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection
 from ridepsd.progress import ProgressBar
 
-NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "wheel1_acc": 1e-4}
+# the synthetic sensors' noise floors, (m/s^2)^2/Hz
+NOISE = {c: DEFAULT_NOISE_PSD[c] for c in ("body_acc", "bogie1_acc", "wheel1_acc")}
 # A_v / A_v(fra4): classes 6..2 and values between them
 THETAS = (1.0, 0.5, 2.0, 1.3, 0.35, 1.6, 0.7, 1.15, 0.42, 1.85)
 

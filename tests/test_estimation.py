@@ -25,11 +25,17 @@ from ridepsd.estimation.records import (
 from ridepsd.estimation.roughness import EstimatorOptions, calibrate, estimate_section
 from ridepsd.estimation.route import estimate_record
 from ridepsd.estimation.spectra import SectionOptions, WelchCovariance, section_spectra
-from ridepsd.estimation.synthesis import RouteSection, random_route, synthesize_route
+from ridepsd.estimation.synthesis import (
+    DEFAULT_NOISE_PSD,
+    RouteSection,
+    random_route,
+    synthesize_route,
+)
 from ridepsd.model.spectra import roughness_class_bounds
 
 SPEEDS_KMH = (40, 70, 100, 140, 180, 220, 260, 300)
-NOISE = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "wheel1_acc": 1e-4}  # (m/s^2)^2/Hz
+# the synthetic sensors' noise floors, (m/s^2)^2/Hz
+NOISE = {c: DEFAULT_NOISE_PSD[c] for c in ("body_acc", "bogie1_acc", "wheel1_acc")}
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from ridepsd.online.predictor import Predictor, PredictorConfig
 from ridepsd_ros.bags import TYPESTORE, analyze_bag, read_messages
 from ridepsd_ros.main_job import run
 from ridepsd_ros.measured import gain_source, observer_settings, section_arrays
-from ridepsd_ros.measured_bags import observe_bag, read_measured_inputs
+from ridepsd_ros.measured_bags import read_measured_inputs
 from ridepsd_ros.topics import measured_output_topics, output_topics, roughness_topic
 
 BAGS = Path(__file__).resolve().parent.parent / "bags"
@@ -65,9 +65,14 @@ def test_bundled_bags_name_their_sensors_and_truth():
     assert Truth.read(DAMPER / "truth.json").fault
 
 
-def test_healthy_bag_estimates_hold_the_truth_and_raise_no_fault(predictor):
-    inputs, observation = _observation(predictor, HEALTHY)
-    estimates = observe_bag(HEALTHY, inputs, observation)
+def _offline(predictor, bag, out):
+    inputs, observation = _observation(predictor, bag)
+    analysis = analyze_bag(bag, out, predictor, observation=observation, measured=inputs)
+    return analysis.estimates
+
+
+def test_healthy_bag_estimates_hold_the_truth_and_raise_no_fault(predictor, tmp_path):
+    estimates = _offline(predictor, HEALTHY, tmp_path / "out")
     truth = Truth.read(HEALTHY / "truth.json")
     assert len(estimates) == truth.a_v.size == 12
     # 95 % intervals: 12 sections hold the truth with 11.4 expected; >= 10 allows chance
@@ -75,9 +80,8 @@ def test_healthy_bag_estimates_hold_the_truth_and_raise_no_fault(predictor):
     assert not any(e.fault for e in estimates)  # 1 % false-alarm rate: 0.12 expected
 
 
-def test_damper_bag_is_flagged_and_its_roughness_not_dragged(predictor):
-    inputs, observation = _observation(predictor, DAMPER)
-    estimates = observe_bag(DAMPER, inputs, observation)
+def test_damper_bag_is_flagged_and_its_roughness_not_dragged(predictor, tmp_path):
+    estimates = _offline(predictor, DAMPER, tmp_path / "out")
     truth = Truth.read(DAMPER / "truth.json")
     # the secondary damper halved: the car body no longer follows the bogie as modelled
     assert sum(e.fault for e in estimates) >= 0.9 * len(estimates)

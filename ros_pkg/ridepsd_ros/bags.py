@@ -26,7 +26,7 @@ from ridepsd.indicators.ride import COMFORT_TOPICS
 from ridepsd.model.spectra import spectrum_for_class
 from ridepsd.online.monitor import Monitor, MonitorSettings
 
-from .measured import InputRejected, samples_of, section_arrays
+from .measured import observe, section_arrays
 from .topics import (
     ARRAY,
     FLOAT64,
@@ -465,13 +465,7 @@ def analyze_bag(
                 publish(stamp, monitor.on_class(time_s, int(value)))
             else:
                 spec, message = value
-                try:
-                    start, rate, samples = samples_of(message, spec)
-                except InputRejected as error:
-                    observation.reject(spec.channel, error.reason)
-                    continue
-                found = observation.on_samples(spec.channel, start, rate, samples)
-                observed(stamp, clock_s, found)
+                observed(stamp, clock_s, observe(observation, spec, message))
     analysis.counts = dict(sorted(monitor.counts.items()))
     if measured:
         analysis.measured_counts = dict(sorted(observation.counts.items()))

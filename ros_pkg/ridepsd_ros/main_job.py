@@ -54,6 +54,8 @@ def _measured_parameters(inputs: dict) -> list[Parameter]:
             "sample_rate_hz": spec.sample_rate_hz,
             "full_scale_mps2": spec.full_scale_mps2 or 0.0,
             "noise_psd": spec.noise_psd,
+            "gravity_mps2": spec.gravity_mps2,
+            "position_m": spec.position_m,
         }
         out += [Parameter(f"measured.{name}.{key}", value=v) for key, v in values.items()]
     return out

@@ -56,6 +56,7 @@ __all__ = [
     "InputRejected",
     "MeasuredInput",
     "gain_source",
+    "observe",
     "observer_settings",
     "samples_of",
     "section_arrays",
@@ -191,6 +192,21 @@ def samples_of(message, spec: MeasuredInput) -> tuple[float, float, np.ndarray]:
             f"{spec.channel}: time_increment {step!r} s, expected 1/{spec.sample_rate_hz:g} s",
         )
     return start, spec.sample_rate_hz, np.asarray(message.ranges, dtype=float)
+
+
+def observe(observation, spec: MeasuredInput, message, on_reject=None) -> list:
+    """Take one measured message (rclpy or rosbags) into ``observation``
+    (:class:`ridepsd.online.observer.Observation`); the section estimates it completes.
+    A refused message is counted under ``<channel>:<reason>`` and given to
+    ``on_reject(error)``."""
+    try:
+        start, rate, values = samples_of(message, spec)
+    except InputRejected as error:
+        observation.reject(spec.channel, error.reason)
+        if on_reject is not None:
+            on_reject(error)
+        return []
+    return observation.on_samples(spec.channel, start, rate, values)
 
 
 def section_arrays(

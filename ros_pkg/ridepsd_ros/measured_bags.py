@@ -8,8 +8,8 @@ inputs, and analysing them offline (rosbags; no running ROS graph needed).
   sensor's rate) or as batches (:mod:`ridepsd_ros.measured`), with ``truth.json`` beside.
 - :func:`read_measured_inputs` finds a bag's measured topics and their sensors (kind,
   frame, rate from the messages).
-- :func:`observe_bag` runs the node's observation (:class:`ridepsd.online.observer.Observation`)
-  on a bag's messages in bag order: the same estimates the live node publishes.
+Offline analysis of such a bag is :func:`ridepsd_ros.bags.analyze_bag` with an
+``observation``: the same estimates the live node publishes.
 """
 
 from __future__ import annotations
@@ -25,17 +25,15 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 from ridepsd.model.channels import MEASURABLE_CHANNELS
-from ridepsd.online.observer import Observation
 
 from .bags import START_NS, TYPESTORE, BagError, read_messages
-from .measured import BATCH, GRAVITY_MPS2, IMU, InputRejected, MeasuredInput, samples_of
+from .measured import BATCH, GRAVITY_MPS2, IMU, MeasuredInput
 from .topics import FLOAT64, UINT8
 
 __all__ = [
     "DEMO_SENSORS",
     "demo_inputs",
     "estimate_summary",
-    "observe_bag",
     "read_measured_inputs",
     "write_estimate",
     "write_measured_bag",
@@ -187,33 +185,6 @@ def read_measured_inputs(path, messages=None) -> dict:
             gravity_mps2=GRAVITY_MPS2,
         )
     return dict(sorted(out.items(), key=lambda item: MEASURABLE_CHANNELS.index(item[0])))
-
-
-def observe_bag(path, inputs: dict, observation: Observation, *, on_estimate=None):
-    """Feed a bag's speed and measured messages, in bag order, to ``observation`` (speed
-    at its bag time, samples at their stamps, exactly as the node takes them); returns the
-    section estimates. ``on_estimate(stamp_ns, estimate)`` is called for each as it comes.
-    """
-    by_topic = {spec.topic: spec for spec in inputs.values()}
-    estimates = []
-    for topic, msgtype, stamp, raw in read_messages(path).messages:
-        if topic == "/speed":
-            found = observation.on_speed(stamp * 1e-9, TYPESTORE.deserialize_cdr(raw, FLOAT64).data)
-        elif topic in by_topic:
-            spec = by_topic[topic]
-            try:
-                start, rate, values = samples_of(TYPESTORE.deserialize_cdr(raw, msgtype), spec)
-            except InputRejected as error:
-                observation.reject(spec.channel, error.reason)
-                continue
-            found = observation.on_samples(spec.channel, start, rate, values)
-        else:
-            continue
-        for estimate in found:
-            estimates.append(estimate)
-            if on_estimate is not None:
-                on_estimate(stamp, estimate)
-    return estimates
 
 
 # the bundled measured bags: 6 sections of 200 m at 160 km/h, then 6 at 120 km/h, the

@@ -66,11 +66,10 @@ from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig,
 from . import messages
 from .measured import (
     GRAVITY_MPS2,
-    InputRejected,
     MeasuredInput,
     gain_source,
+    observe,
     observer_settings,
-    samples_of,
     section_arrays,
 )
 from .topics import measured_input_topic, measured_output_topics
@@ -448,14 +447,11 @@ class RideMonitorNode(Node):
     def _on_measured(self, spec: MeasuredInput, message) -> None:
         with self._lock:
             self.measured_taken[spec.channel] += 1
-            try:
-                start, rate, values = samples_of(message, spec)
-            except InputRejected as error:
-                self.observation.reject(spec.channel, error.reason)
-                self.get_logger().warning(str(error), throttle_duration_sec=5.0)
-                return
-            estimates = self.observation.on_samples(spec.channel, start, rate, values)
+            estimates = observe(self.observation, spec, message, self._log_rejected)
             self._observed(self._now_s(), estimates)
+
+    def _log_rejected(self, error) -> None:
+        self.get_logger().warning(str(error), throttle_duration_sec=5.0)
 
     def _observed(self, now: float, estimates) -> None:
         """Publish each section estimated now; its class is the predictions' class while

@@ -505,22 +505,9 @@ class Predictor:
         is not prepared yet (so a node can answer while :meth:`prepare` still runs).
         """
         track = _spectrum(spectrum)
-        speeds = self._speeds_mps
-        if not (np.isfinite(speed_mps) and speeds[0] <= speed_mps <= speeds[-1]):
-            raise ValueError(
-                f"speed {speed_mps!r} m/s is outside the precomputed grid "
-                f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s ({self.config.speeds_kmh[0]:g}-"
-                f"{self.config.speeds_kmh[-1]:g} km/h)"
-            )
-        weights = lagrange_weights(speeds, speed_mps)
-        missing = [self.config.speeds_kmh[i] for i, _ in weights if i not in self._data]
-        if missing:
-            raise NotPreparedError(
-                f"grid speeds {missing} km/h are not prepared yet: call prepare() first",
-                missing_kmh=tuple(missing),
-            )
+        blend = self._blend(speed_mps)
         result = _combine(
-            [(self._data[i], w) for i, w in weights],
+            blend,
             speed_mps,
             track,
             self.config,
@@ -548,21 +535,29 @@ class Predictor:
         Raises ValueError outside the grid, NotPreparedError when a grid speed it needs is
         not prepared yet.
         """
+        blend = self._blend(speed_mps)
+        return blend_gains(
+            [(data.period_mean(self.config.channels), w) for data, w in blend], speed_mps
+        )
+
+    def _blend(self, speed_mps: float) -> list[tuple[_SpeedData, float]]:
+        """The grid speeds a result at ``speed_mps`` blends, with their cubic weights;
+        ValueError outside the grid, NotPreparedError when one is not prepared yet."""
         speeds = self._speeds_mps
         if not (np.isfinite(speed_mps) and speeds[0] <= speed_mps <= speeds[-1]):
             raise ValueError(
                 f"speed {speed_mps!r} m/s is outside the precomputed grid "
-                f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s"
+                f"{speeds[0]:.4g}-{speeds[-1]:.4g} m/s ({self.config.speeds_kmh[0]:g}-"
+                f"{self.config.speeds_kmh[-1]:g} km/h)"
             )
         weights = lagrange_weights(speeds, speed_mps)
         missing = [self.config.speeds_kmh[i] for i, _ in weights if i not in self._data]
         if missing:
             raise NotPreparedError(
-                f"grid speeds {missing} km/h are not prepared yet", missing_kmh=tuple(missing)
+                f"grid speeds {missing} km/h are not prepared yet: call prepare() first",
+                missing_kmh=tuple(missing),
             )
-        return blend_gains(
-            [(self._data[i].period_mean(self.config.channels), w) for i, w in weights], speed_mps
-        )
+        return [(self._data[i], w) for i, w in weights]
 
 
 def _combine(blend, speed_mps, track, config, frequencies_hz, log_output, spectrum_cache):
