@@ -256,3 +256,53 @@ def test_only_the_car_body_sensor_may_be_placed():
 
     with pytest.raises(ValueError, match="only the car body"):
         MeasuredInput("wheel1_acc", "/w", "batch", "w", 2048.0, position_m=1.0)
+
+
+def _exact_period_mean(predictor, speed, frequencies):
+    from ridepsd.estimation.models import UnitGains
+    from ridepsd.solvers.moving import moving_unit_response
+
+    channels = predictor.config.channels
+    response, _ = moving_unit_response(
+        predictor.params, speed, frequencies, options=CONFIG.moving_options, channels=channels
+    )
+    weights = np.ones(response.gain.shape[0])
+    weights[[0, -1]] = 0.5  # the period mean over the K + 1 instants, trapezoid
+    mean = np.tensordot(weights / weights.sum(), response.gain, axes=1)
+    return UnitGains(speed, frequencies, dict(zip(channels, mean, strict=True)))
+
+
+def _band_ratios(gains, reference, name):
+    from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ
+    from ridepsd.estimation.spectra import third_octave_bands
+
+    out = []
+    for lo, centre, hi in third_octave_bands(*DEFAULT_BAND_LIMITS_HZ[name]):
+        x = np.linspace(lo, hi, 400)
+        out.append((centre, gains.at(name, x).mean() / reference.at(name, x).mean()))
+    return out
+
+
+def test_the_predictors_gains_at_a_grid_speed_are_the_exact_period_mean(predictor):
+    speed = 120.0 / 3.6
+    gains = predictor.unit_gains(speed)
+    exact = _exact_period_mean(predictor, speed, gains.frequencies_hz)
+    for name in predictor.config.channels:
+        # the cache stores single precision (6e-8 relative)
+        np.testing.assert_allclose(gains.gains[name], exact.gains[name], rtol=1e-6)
+
+
+def test_the_predictors_gains_between_grid_speeds_match_an_exact_solve(predictor):
+    speed = 122.0 / 3.6  # between the grid speeds 120 and 125 km/h
+    gains = predictor.unit_gains(speed)
+    exact = _exact_period_mean(predictor, speed, gains.frequencies_hz)
+    for name in predictor.config.channels:
+        for centre, ratio in _band_ratios(gains, exact, name):
+            # fringes and sleeper passing are exact at fixed wavenumber; the resonances,
+            # fixed in f, are interpolated across a 4 % speed step on this light grid:
+            # within 1.5 % except the P2 wheel-track resonance (40-70 Hz), whose peak
+            # moves by 4 % in f v_n / v: 10 % there (measured mid-grid on the default grid,
+            # steps of 1-5 km/h: at most 0.4 %, and 1.0 % in the bogie's 63 Hz band at
+            # 177.5 km/h)
+            tolerance = 0.10 if 40.0 <= centre <= 70.0 else 0.015
+            assert ratio == pytest.approx(1.0, abs=tolerance), (name, centre)

@@ -200,3 +200,19 @@ def test_sections_waiting_for_gains_that_never_come_stay_bounded(record, params)
     assert observation.estimate_pending() == []  # nothing estimated, nothing lost yet...
     assert len(observation.pending) == MAX_WAITING  # ...but only the newest kept
     assert observation.counts["sections_dropped_waiting"] == 5
+
+
+def test_section_ends_under_constant_acceleration_are_where_the_distance_says():
+    # v = v0 + a t between speed messages: the section ends at 200 k m are at
+    # t = (sqrt(v0² + 2 a d) - v0) / a, independently of the message spacing
+    v0, a = 20.0, 0.5
+    observer = Observer(_settings(["wheel1_acc"]))
+    closed = []
+    for k in range(400):  # 40 s
+        t = 0.1 * k
+        closed += observer.on_speed(t, v0 + a * t)
+        closed += observer.on_samples("wheel1_acc", t, FS, np.zeros(round(0.1 * FS)))
+    assert len(closed) >= 5
+    for section in closed:
+        d = section.end_m
+        assert section.end_s == pytest.approx((np.sqrt(v0**2 + 2 * a * d) - v0) / a, abs=1e-9)
