@@ -19,6 +19,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosbags, mcap and mcap-ros2-support have no rosdep keys: pip, pinned in
        pyproject.toml's "ros" extra and constraints.txt -->

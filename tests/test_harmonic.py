@@ -189,3 +189,47 @@ def test_the_two_solvers_agree_on_the_body_above_the_pivots_and_the_rear_axle_bo
     assert harmonic.channels["body_front_acc"].std != pytest.approx(
         harmonic.channels["body_rear_acc"].std, rel=1e-3
     )
+
+
+def test_the_kernel_a_whole_passing_period_higher_is_the_kernel_with_harmonics_relabelled(
+    params,
+):
+    # A(n', n) at w + J Omega and A(n' + J, n + J) at w couple the same Doppler-shifted
+    # frequencies w + (n m - q) Omega / m: the identity the solver's shared track side
+    # rests on. Each frequency computed by itself (no sharing); K = 3 gives the overlap
+    speed = 100 / 3.6
+    model = harmonic_model(params, speed, harmonics=3)
+    big_omega = 2 * np.pi / model.period_s
+    w = 2 * np.pi * 37.3
+    low = moving_point_kernel(model, np.array([w]))[0]
+    for turns in (1, 2):
+        high = moving_point_kernel(model, np.array([w + turns * big_omega]))[0]
+        overlap = slice(0, 7 - turns)
+        shifted = slice(turns, 7)
+        # the same sums in the same order: equal to round-off of the kernel's size
+        difference = high[:, overlap, :, overlap] - low[:, shifted, :, shifted]
+        assert np.abs(difference).max() < 1e-12 * np.abs(low).max(), turns
+
+
+def test_frequencies_sharing_a_track_side_get_the_responses_each_gets_alone(params):
+    # a grid with frequencies whole passing periods apart (some within 2K + 1 of each
+    # other, some far apart) and frequencies without partners; computed together the
+    # shared ones reuse one base's receptances and kernel rows
+    speed = 160 / 3.6
+    model = harmonic_model(params, speed)
+    passing_hz = speed / params.track.sleeper_spacing_m
+    f = np.sort(
+        np.concatenate(
+            [
+                37.3 + passing_hz * np.array([0, 1, 2, 5, 30]),
+                211.0 + passing_hz * np.array([0, 3]),
+                [3.1, 55.5, 1200.7],
+            ]
+        )
+    )
+    together = harmonic_pseudo_responses(model, f)
+    for i, fi in enumerate(f):
+        alone = harmonic_pseudo_responses(model, np.array([fi]))[..., 0]
+        # the base frequency w - J Omega differs from w by rounding (1e-13 relative)
+        scale = np.abs(alone).max(axis=0, keepdims=True)
+        assert np.all(np.abs(together[..., i] - alone) <= 1e-9 * scale), fi

@@ -158,3 +158,19 @@ def test_a_precompute_killed_mid_way_leaves_a_valid_cache_and_resumes(tmp_path):
         rerun.stdout
     )
     assert Predictor(monitor_parameters(), config, cache_dir=tmp_path).missing_speeds_kmh() == []
+
+
+def _blas_threads() -> list[int]:
+    from threadpoolctl import threadpool_info
+
+    return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+
+def test_precompute_workers_run_their_blas_on_one_thread_each():
+    # one task per core already: BLAS threads on top would make the workers wait on
+    # each other (oversubscription), whatever the machine's default thread count
+    from ridepsd.online.workers import worker_pool
+
+    with worker_pool(2) as pool:
+        counts = [pool.submit(_blas_threads).result() for _ in range(2)]
+    assert all(count and set(count) == {1} for count in counts), counts

@@ -7,7 +7,13 @@
   everywhere a watchdog thread ends a worker whose parent process has changed;
 - end on SIGTERM (the default action, not a handler inherited from the parent, such as
   a ROS node's shutdown handler that would make them ignore it) and ignore SIGINT (a
-  Ctrl-C on the terminal reaches the whole process group; the parent decides).
+  Ctrl-C on the terminal reaches the whole process group; the parent decides);
+- run their BLAS on one thread each: the pool already runs one task per core, and
+  OpenBLAS's own threads on top (as many as cores, per worker) made every worker
+  wait on the others' (2 workers on 2 cores: 13 core-seconds for a grid speed that
+  takes 3.6 alone). The limit is set at run time with ``threadpoolctl``, which finds
+  the BLAS library numpy loaded; an environment variable cannot, once numpy is
+  imported (a forked worker inherits the parent's BLAS).
 
 :func:`terminate_workers` ends a pool's workers at once (cancellation, Ctrl-C), rather
 than waiting for the tasks they are running.
@@ -21,6 +27,8 @@ import signal
 import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor
+
+from threadpoolctl import threadpool_limits
 
 __all__ = ["terminate_workers", "worker_pool"]
 
@@ -44,6 +52,7 @@ def _initialise(parent_pid: int) -> None:
     if os.getppid() != parent_pid:  # the parent died before the line above
         os._exit(1)
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    threadpool_limits(limits=1, user_api="blas")
 
 
 def worker_pool(jobs: int) -> ProcessPoolExecutor:

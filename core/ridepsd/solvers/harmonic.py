@@ -43,10 +43,21 @@ are truncated at |q| <= q_max (Q decays as kappa^-3 and R as the Doppler shift s
     E_{i,n} = exp(-i w t_i) delta_{n 0}.
 
 **Outputs** at the sample instants t_q of the period: vehicle accelerations and contact
-forces from their harmonics; the rail acceleration under wheel 1 (at the moving contact,
-the material acceleration: R replaced by -w_r² R); the sleeper and ballast of wheel 1's
-bay (node 0 for 0 <= t < T, the PEM convention) from the same sums with the sleeper and
-ballast rows of the reduced cell's receptance, at frequencies w_r.
+forces from their harmonics; the track under bogie 1 from the loads its wheels put on
+each reduced cell, sum_{k,n} L_k(n m - r) F_{k,n}: the rail acceleration under wheel 1
+(at the moving contact, the material acceleration: R replaced by -w_r² R, observed with
+O_1), the sleeper and ballast of wheel 1's bay (node 0 for 0 <= t < T, the PEM
+convention) with the sleeper and ballast rows of the reduced cell's receptance, at
+frequencies w_r.
+
+**Shared track side.** Everything above that depends on the track (the receptances
+R_j(w_r) and the kernel) depends on w only through the shifted frequencies
+w + r Omega / m, and A(n', n) at w + J Omega is A(n' + J, n + J) at w (put r' = r + J m).
+So frequencies a whole number J of passing periods apart (the grid's wavenumber points,
+spaced Omega / 24) share one base frequency w0 = w - J Omega: its receptances are computed
+once along the run of Doppler indices the absolute harmonics J + n need, and its kernel
+rows once per absolute harmonic; the vehicle side and the solve stay per frequency. The
+responses are the same as each frequency's own computation to round-off.
 """
 
 from __future__ import annotations
@@ -108,8 +119,6 @@ class HarmonicModel:
         Cells of each bogie's ring.
     r : ndarray of int, (n_r,)
         Doppler indices r (shifted frequency w + r Omega / m).
-    theta_index : ndarray of int, (n_r,)
-        j(r) = (-r) mod m.
     load : ndarray, (4, 2K+1, n_r, 2) complex
         L_k(n m - r) (zero where |q| > q_max).
     shape : ndarray, (n_q, 2) complex
@@ -123,10 +132,12 @@ class HarmonicModel:
         The distinct p_i - p_k (cells) of wheels i, k on one bogie.
     lag_index : ndarray of int, (4, 4)
         Index into ``lags`` of p_i - p_k (-1 for wheels of different bogies).
-    poles : ndarray, (n_r, 8) complex
-        State-space poles of the reduced cell j(r).
-    residues : ndarray, (n_r, 8, 4, 2) complex
-        Their residues: R_j(w)[:, (w_a, theta_a)] = sum_p residues_p / (i w - pole_p).
+    poles : ndarray, (m, 8) complex
+        State-space poles of the reduced cell of each propagation constant j.
+    residues : ndarray, (m, 8, 8) complex
+        Their residues, entries (row, column) flattened: R_j(w)[row, column] =
+        sum_p residues[j, p, 2 row + column] / (i w - poles[j, p]); rows w_a, theta_a,
+        sleeper, ballast; columns the unit loads on w_a, theta_a.
     vehicle : VehicleMatrices
     vehicle_parameters : VehicleParameters
         (for the channels at a position on the car body)
@@ -141,7 +152,6 @@ class HarmonicModel:
     harmonics: int
     m: int
     r: np.ndarray
-    theta_index: np.ndarray
     load: np.ndarray
     shape: np.ndarray
     reversed_maps: np.ndarray
@@ -199,22 +209,20 @@ def harmonic_model(
     reversed_maps = np.ascontiguousarray(maps[::-1].reshape(4 * q_all.size, -1))
     poles, residues = _cell_poles(params, m)
     vehicle = vehicle_matrices(params.vehicle)
-    j = np.mod(-r, m)
     return HarmonicModel(
         speed_mps=float(speed_mps),
         period_s=spacing / speed_mps,
         harmonics=int(harmonics),
         m=int(m),
         r=r,
-        theta_index=j,
         load=load,
         shape=shape_q,
         reversed_maps=reversed_maps,
         lags=lags,
         lag_index=lag_index,
         positions=positions,
-        poles=poles[j],
-        residues=residues[j],
+        poles=poles,
+        residues=residues.reshape(m, 8, 8),
         vehicle=vehicle,
         vehicle_parameters=params.vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
@@ -251,21 +259,6 @@ def _cell_poles(params: ModelParameters, m: int) -> tuple[np.ndarray, np.ndarray
     return poles, residues
 
 
-def _cell_receptance(model: HarmonicModel, w_shifted: np.ndarray) -> np.ndarray:
-    """Receptance of the reduced cells j(r) at w_r: (nf, n_r, 4, 2) (from poles/residues).
-
-    Columns: unit loads on the rail interface (w_a, theta_a); rows: w_a, theta_a,
-    sleeper, ballast (sleeper and ballast respond; they carry no load).
-    """
-    factors = 1.0 / (1j * w_shifted[:, :, None] - model.poles[None])  # (nf, n_r, 8)
-    flat = model.residues.reshape(model.r.size, 8, 8)
-    return (
-        np.matmul(factors.transpose(1, 0, 2), flat)
-        .transpose(1, 0, 2)
-        .reshape((*w_shifted.shape, 4, 2))
-    )
-
-
 def harmonic_pseudo_responses(
     model: HarmonicModel,
     frequencies_hz: np.ndarray,
@@ -275,15 +268,16 @@ def harmonic_pseudo_responses(
 ) -> np.ndarray:
     """Pseudo-responses at t_q = q T / n_samples, q = 0..n_samples: (K + 1, n_channels, nf).
 
-    Same layout as :func:`ridepsd.solvers.pem.pseudo_responses`.
+    Same layout as :func:`ridepsd.solvers.pem.pseudo_responses`. Frequencies a whole
+    number of sleeper-passing periods apart share their track side (module docstring).
     """
     f = np.asarray(frequencies_hz, dtype=float)
     if f.ndim != 1 or np.any(~(f > 0.0)):
         raise ValueError("frequencies_hz must be a 1-D array of positive frequencies")
     out = np.empty((n_samples + 1, len(channels), f.size), dtype=complex)
-    for start in range(0, f.size, chunk):
-        part = slice(start, start + chunk)
-        out[:, :, part] = _responses(model, 2.0 * np.pi * f[part], channels, n_samples)
+    w = 2.0 * np.pi * f
+    for members, track in _track_sides(model, w, chunk):
+        out[:, :, members] = _responses(model, w[members], track, channels, n_samples)
     return out
 
 
@@ -304,16 +298,6 @@ def harmonic_unit_spectrum_response(
     )
 
 
-def _shifted_frequencies(model: HarmonicModel, w: np.ndarray):
-    """w + n Omega (nf, 2K+1) and the Doppler-shifted w_r = w + r Omega / m (nf, n_r)."""
-    big_omega = 2.0 * np.pi / model.period_s
-    harmonics = np.arange(-model.harmonics, model.harmonics + 1)
-    return (
-        w[:, None] + harmonics[None, :] * big_omega,
-        w[:, None] + model.r[None, :] * big_omega / model.m,
-    )
-
-
 def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarray):
     """A_ik(n', n): rail deflection at wheel i, harmonic n', per unit upward force of
     wheel k at harmonic n (m/N), for each frequency: (nf, 4, 2K+1, 4, 2K+1).
@@ -330,13 +314,13 @@ def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarra
     into one product). Per frequency and harmonic n, the run r = n m - q is contiguous,
     so the whole kernel is 2K+1 products of (nf, 4 n_q) by (4 n_q, n_lags (4K+1)): the
     wheels enter only through the lag s between them (3 lags for the 4 wheel pairs of a
-    bogie, the same on both bogies), about half the arithmetic of contracting every
-    (wheel, harmonic) pair of each bogie over all 4 n_r receptance entries.
+    bogie, the same on both bogies).
     """
     w = np.asarray(angular_frequency_rad_s, dtype=float)
-    _, w_shifted = _shifted_frequencies(model, w)
-    rail = _cell_receptance(model, w_shifted)[:, :, :2, :]
-    return _kernel(model, rail, w_shifted)[0]
+    kernel = np.empty((w.size, 4, 2 * model.harmonics + 1, 4, 2 * model.harmonics + 1), complex)
+    for members, track in _track_sides(model, w, chunk=256):
+        kernel[members] = _kernel(model, track.factors)
+    return kernel
 
 
 def _bogie_lags(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -355,49 +339,202 @@ def _bogie_lags(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lags), index
 
 
-def _kernel(model: HarmonicModel, rail: np.ndarray, w_shifted: np.ndarray):
-    """The kernel A (nf, 4, 2K+1, 4, 2K+1) and the rail-acceleration kernel of wheel 1
-    (nf, 2K+1, 4, 2K+1) (R replaced by -w_r² R) from the rail receptances
-    ``rail`` (nf, n_r, 2, 2) at the Doppler-shifted frequencies ``w_shifted`` (nf, n_r)."""
-    nf, big_k, m = rail.shape[0], model.harmonics, model.m
-    n_h, n_q = 2 * big_k + 1, model.shape.shape[0]
-    q_max = (n_q - 1) // 2
-    # the receptances and their -w_r² multiples: rows (kernel, acceleration) x frequency
-    both = np.concatenate([rail, rail * (-(w_shifted**2))[:, :, None, None]]).reshape(
-        2 * nf, model.r.size, 4
+@dataclass(frozen=True)
+class _Task:
+    """Frequencies whose track side is computed together.
+
+    ``base_w`` (nb,): base frequencies w0 (rad/s); absolute harmonics ``n_lo`` ..
+    ``n_lo + n_count - 1`` of every base; ``members`` (nf,): indices of the frequencies
+    w = w0 + J Omega, ``member_base`` (nf,) their base, ``turns`` (nf,) their J;
+    ``alone``: one frequency per base (its own, J = 0), in order.
+    """
+
+    base_w: np.ndarray
+    n_lo: int
+    n_count: int
+    members: np.ndarray
+    member_base: np.ndarray
+    turns: np.ndarray
+    alone: bool = False
+
+
+@dataclass(frozen=True)
+class _TrackSide:
+    """The track side of some frequencies (nf): everything that depends on the track.
+
+    ``shifted`` (nf, n_r): w_r = w + r Omega / m; ``cell`` (nf, n_r, 4, 2): the reduced
+    cells' receptances there; ``factors`` (nf, 2K+1, n_lags, 4K+1): the kernel factors
+    G[n, s, d] of :func:`moving_point_kernel`.
+    """
+
+    shifted: np.ndarray
+    cell: np.ndarray
+    factors: np.ndarray
+
+
+# Frequencies whose distance is a whole number of passing periods up to this fraction of
+# Omega (rounding of the grid's arithmetic) share one base frequency.
+_SAME_BASE = 1e-10
+# Kernel rows (base, absolute harmonic) computed in one product: ~40 MB of receptances.
+_ROWS_PER_TASK = 2304
+
+
+def _tasks(model: HarmonicModel, w: np.ndarray, chunk: int) -> list[_Task]:
+    """Group the frequencies ``w`` (rad/s) by their base w0 = w mod Omega.
+
+    The frequencies of one base whose turns J lie within 2K + 1 of each other form a
+    cluster: its kernel rows are computed once for every absolute harmonic J + n it
+    needs (never more rows than its members alone would need). A frequency without a
+    partner keeps w as its base (J = 0); those are computed ``chunk`` at a time.
+    """
+    big_k = model.harmonics
+    n_h = 2 * big_k + 1
+    big_omega = 2.0 * np.pi / model.period_s
+    turns = np.floor(w / big_omega).astype(int)
+    base = w - turns * big_omega
+    # sort by base, then by turns; a new cluster where the base changes or J jumps
+    order = np.lexsort((turns, base))
+    new_base = np.diff(base[order], prepend=-np.inf) > _SAME_BASE * big_omega
+    jump = np.diff(turns[order], prepend=0) > n_h
+    clusters = np.split(order, np.flatnonzero(new_base | jump)[1:])
+    alone = np.sort(np.concatenate([c for c in clusters if c.size == 1] or [np.empty(0, int)]))
+    tasks = [
+        _Task(w[part], -big_k, n_h, part, np.arange(part.size), np.zeros(part.size, int), True)
+        for part in (alone[i : i + chunk] for i in range(0, alone.size, chunk))
+    ]
+    shared = sorted((c for c in clusters if c.size > 1), key=lambda c: turns[c[0]])
+
+    def rows(group: list[np.ndarray]) -> int:
+        index = np.concatenate(group)
+        return len(group) * (turns[index].max() - turns[index].min() + n_h)
+
+    pending: list[np.ndarray] = []
+    for cluster in shared:
+        trial = [*pending, cluster]
+        # clusters of similar turns share one run (padding at most 10 %)
+        alone_rows = sum(rows([c]) for c in trial)
+        if pending and (rows(trial) > _ROWS_PER_TASK or rows(trial) > 1.1 * alone_rows):
+            tasks.append(_shared_task(pending, base, turns, big_k))
+            trial = [cluster]
+        pending = trial
+    if pending:
+        tasks.append(_shared_task(pending, base, turns, big_k))
+    return tasks
+
+
+def _shared_task(clusters: list[np.ndarray], base, turns, big_k: int) -> _Task:
+    index = np.concatenate(clusters)
+    low, high = turns[index].min(), turns[index].max()
+    return _Task(
+        base_w=np.array([base[c[0]] for c in clusters]),
+        n_lo=int(low) - big_k,
+        n_count=int(high - low) + 2 * big_k + 1,
+        members=index,
+        member_base=np.repeat(np.arange(len(clusters)), [c.size for c in clusters]),
+        turns=turns[index],
     )
-    g = np.empty((2 * nf, n_h, model.reversed_maps.shape[1]), dtype=complex)
-    for h, n in enumerate(range(-big_k, big_k + 1)):
-        # r = n m - q for q = q_max..-q_max: a contiguous run of r (a view, no copy)
-        first = n * m - q_max - model.r[0]
-        g[:, h] = both[:, first : first + n_q].reshape(2 * nf, 4 * n_q) @ model.reversed_maps
-    g = g.reshape(2, nf, n_h, model.lags.size, 4 * big_k + 1)
+
+
+def _track_sides(model: HarmonicModel, w: np.ndarray, chunk: int):
+    """Yield (indices into ``w``, :class:`_TrackSide`) for at most ``chunk`` frequencies
+    at a time, every frequency once."""
+    m, big_k = model.m, model.harmonics
+    n_h = 2 * big_k + 1
+    n_q = model.shape.shape[0]
+    q_max = (n_q - 1) // 2
+    step = 2.0 * np.pi / (model.period_s * m)  # Omega / m
+    for task in _tasks(model, w, chunk):
+        # the run of Doppler indices every absolute harmonic of the task needs
+        r_run = task.n_lo * m - q_max + np.arange((task.n_count - 1) * m + n_q)
+        cell = _cell_receptance(model, task.base_w, r_run)
+        factors = _kernel_factors(model, cell, task.n_count)
+        if task.alone:  # one frequency per base, at J = 0: the run is its own
+            yield task.members, _TrackSide(task.base_w[:, None] + r_run * step, cell, factors)
+            continue
+        for i in range(0, task.members.size, chunk):
+            part = slice(i, i + chunk)
+            base = task.member_base[part]
+            first = task.turns[part] - task.n_lo - big_k  # absolute harmonic J - K
+            run = first[:, None] * m + np.arange(model.r.size)
+            yield (
+                task.members[part],
+                _TrackSide(
+                    shifted=task.base_w[base, None] + r_run[run] * step,
+                    cell=cell[base[:, None], run],
+                    factors=factors[base[:, None], first[:, None] + np.arange(n_h)],
+                ),
+            )
+
+
+def _cell_receptance(model: HarmonicModel, base_w: np.ndarray, r_run: np.ndarray) -> np.ndarray:
+    """Receptances R_{j(r)}(w0 + r Omega / m) of the reduced cells for the bases ``base_w``
+    (nb,) and the Doppler indices ``r_run`` (n,): (nb, n, 4, 2), from poles and residues.
+
+    Columns: unit loads on the rail interface (w_a, theta_a); rows: w_a, theta_a,
+    sleeper, ballast (sleeper and ballast respond; they carry no load).
+    """
+    j = np.mod(-r_run, model.m)
+    shifted = base_w[:, None] + r_run[None, :] * (2.0 * np.pi / (model.period_s * model.m))
+    factors = 1.0 / (1j * shifted[:, :, None] - model.poles[j][None])  # (nb, n, 8)
+    values = np.matmul(factors.transpose(1, 0, 2), model.residues[j])  # (n, nb, 8)
+    return np.ascontiguousarray(values.transpose(1, 0, 2)).reshape(base_w.size, r_run.size, 4, 2)
+
+
+def _kernel_factors(model: HarmonicModel, cell: np.ndarray, n_count: int) -> np.ndarray:
+    """Kernel factors G[b, N, s, d] (nb, n_count, n_lags, 4K+1) of the absolute harmonics
+    N = n_lo .. n_lo + n_count - 1 from the cell receptances of their run (nb, n, 4, 2).
+
+    For harmonic N the run r = N m - q, q = q_max .. -q_max, is contiguous and starts
+    m entries after harmonic N - 1's. Few harmonics of many bases: one product per
+    harmonic over all bases. Many harmonics of few bases: the rows of consecutive
+    harmonics overlap, so the run is cut into blocks of m entries and the product is
+    summed over the blocks each row spans (no copy of overlapping rows).
+    """
+    nb, n_run = cell.shape[:2]
+    m, maps = model.m, model.reversed_maps
+    n_q = model.shape.shape[0]
+    out = np.empty((nb, n_count, maps.shape[1]), dtype=complex)
+    if n_count <= nb:
+        rail = np.ascontiguousarray(cell[:, :, :2, :]).reshape(nb, 4 * n_run)
+        for t in range(n_count):
+            out[:, t] = rail[:, 4 * t * m : 4 * (t * m + n_q)] @ maps
+        return out.reshape(nb, n_count, model.lags.size, -1)
+    blocks, rest = divmod(n_q, m)
+    rail = np.zeros((nb, n_count + blocks, 4 * m), dtype=complex)
+    rail.reshape(nb, -1, 4)[:, :n_run] = cell[:, :, :2, :].reshape(nb, n_run, 4)
+    out[:] = rail[:, :n_count] @ maps[: 4 * m]
+    for beta in range(1, blocks):
+        out += rail[:, beta : beta + n_count] @ maps[4 * beta * m : 4 * (beta + 1) * m]
+    if rest:
+        out += rail[:, blocks : blocks + n_count, : 4 * rest] @ maps[4 * blocks * m :]
+    return out.reshape(nb, n_count, model.lags.size, -1)
+
+
+def _kernel(model: HarmonicModel, factors: np.ndarray) -> np.ndarray:
+    """The kernel A (nf, 4, 2K+1, 4, 2K+1) from its factors G (nf, 2K+1, n_lags, 4K+1)."""
+    nf, n_h = factors.shape[:2]
+    big_k = model.harmonics
     # G[f, n, s, d] -> [f, n', n] with d = n' - n
     n_index = np.arange(n_h)
     d_index = n_index[:, None] - n_index[None, :] + 2 * big_k  # (n', n)
     d_values = np.arange(-2 * big_k, 2 * big_k + 1)
     wheel_phase = np.exp(2j * np.pi * np.outer(model.positions, d_values))[:, d_index]
     kernel = np.zeros((nf, 4, n_h, 4, n_h), dtype=complex)
-    rail_acc = np.zeros((nf, n_h, 4, n_h), dtype=complex)
     for bogie in _BOGIES:
         for i in bogie:
             for k in bogie:
-                block = wheel_phase[i] * g[:, :, n_index[None, :], model.lag_index[i, k], d_index]
-                kernel[:, i, :, k, :] = block[0]
-                if i == 0:
-                    rail_acc[:, :, k, :] = block[1]
-    return kernel, rail_acc
+                block = factors[:, n_index[None, :], model.lag_index[i, k], d_index]
+                kernel[:, i, :, k, :] = wheel_phase[i] * block
+    return kernel
 
 
-def _responses(model, w, channels, n_samples):
+def _responses(model, w, track: _TrackSide, channels, n_samples):
     k_h = model.contact_stiffness_n_per_m
     n_h = 2 * model.harmonics + 1
     nf = w.size
-    w_harmonic, w_shifted = _shifted_frequencies(model, w)
-    cell = _cell_receptance(model, w_shifted)  # (nf, n_r, 4, 2)
-    rail = cell[:, :, :2, :]  # (nf, n_r, 2, 2)
-    # and the rail under wheel 1, material acceleration: R replaced by -w_r² R
-    kernel, rail_acc_kernel = _kernel(model, rail, w_shifted)
+    big_omega = 2.0 * np.pi / model.period_s
+    w_harmonic = w[:, None] + np.arange(-model.harmonics, model.harmonics + 1) * big_omega
+    kernel = _kernel(model, track.factors)
 
     # vehicle response to the wheel forces at w + n Omega (eq. 26); a direct solve (a
     # partial-fraction sum would lose the body's tiny high-frequency response)
@@ -409,7 +546,7 @@ def _responses(model, w, channels, n_samples):
     wheel = wheel_cols[:, :, list(WHEEL_DOFS), :]  # H_w, (nf, n_h, 4, 4)
 
     size = 4 * n_h
-    system = kernel.reshape(nf, size, size).copy()
+    system = kernel.reshape(nf, size, size)
     system += np.eye(size) / k_h
     for h in range(n_h):
         index = np.arange(4) * n_h + h
@@ -426,15 +563,22 @@ def _responses(model, w, channels, n_samples):
     doppler = np.exp(2j * np.pi * np.outer(model.r, times) / (model.m * model.period_s))
 
     vehicle_acc = -(w_harmonic**2)[:, :, None] * np.einsum("fhdk,fkh->fhd", wheel_cols, forces)
-    rail_acc = -np.einsum("fnkm,fkm->fn", rail_acc_kernel, forces)  # downward force on rail
-    # sleeper and ballast of node 0 from the wheels of bogie 1: loads per wavenumber
+    # the track under bogie 1 from its wheels' downward forces, per Doppler index:
+    # loads (nf, n_r, 2) on the reduced cells, their rail, sleeper and ballast responses
     first = list(_BOGIES[0])
     n_r = model.r.size
     load = model.load[first].reshape(2 * n_h, n_r * 2)
     loaded = (forces[:, first, :].reshape(nf, 2 * n_h) @ load).reshape(nf, n_r, 2)
-    inner = cell[:, :, 2:, :]  # sleeper and ballast rows, (nf, n_r, 2, 2)
-    local = -(inner[..., 0] * loaded[:, :, None, 0] + inner[..., 1] * loaded[:, :, None, 1])
-    local_acc = -(w_shifted**2)[:, :, None] * local / model.m  # (nf, n_r, 2)
+    acceleration = -(track.shifted**2)[:, :, None] / model.m
+    cell = track.cell
+    response = acceleration * (
+        cell[..., 0] * loaded[:, :, None, 0] + cell[..., 1] * loaded[:, :, None, 1]
+    )
+    # rail under wheel 1, material acceleration at the moving contact (downward force):
+    # harmonic n' observes O_1(n' m - r) = conj(L_1(n' m - r))
+    observe = np.conj(model.load[0]).reshape(n_h, n_r * 2)
+    rail_acc = -(np.ascontiguousarray(response[:, :, :2]).reshape(nf, n_r * 2) @ observe.T)
+    local_acc = -response[:, :, 2:]  # sleeper and ballast of node 0, (nf, n_r, 2)
 
     out = np.empty((n_samples + 1, len(channels), nf), dtype=complex)
     for row, name in enumerate(channels):
