@@ -24,6 +24,7 @@ from std_msgs.msg import Float64, UInt8
 
 from ridepsd.model.params import default_parameters
 from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.online.workers import single_blas_thread
 from ridepsd_ros.node import RideMonitorNode
 
 
@@ -34,6 +35,7 @@ def main():
     parser.add_argument("--speeds", default="100:140:5")
     parser.add_argument("--cache-dir", default=tempfile.mkdtemp())
     args = parser.parse_args()
+    single_blas_thread()  # as the node's entry point does
     config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
     predictor = Predictor(default_parameters(), config, cache_dir=args.cache_dir).prepare(jobs=2)
     context = rclpy.Context()

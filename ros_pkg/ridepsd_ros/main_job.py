@@ -30,6 +30,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ridepsd.errors import route_warnings
 from ridepsd.model.params import monitor_parameters
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.online.workers import single_blas_thread
 
 from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
 from .measured_bags import estimate_summary, read_measured_inputs, write_estimate
@@ -289,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speeds", default=DEFAULT_SPEEDS, help="predictor grid, km/h")
     parser.add_argument("--cache-dir")
     args = parser.parse_args(argv)
+    single_blas_thread()  # as the node's entry point: its products are small
     route_warnings(lambda text: print(f"main job: warning: {text}", file=sys.stderr))
     start = time.perf_counter()
     try:  # everything that can be checked is checked before the (long) precompute

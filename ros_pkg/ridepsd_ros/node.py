@@ -62,6 +62,7 @@ from ridepsd.model.spectra import check_spectrum_family, spectrum_for_class
 from ridepsd.online.monitor import Monitor, MonitorSettings
 from ridepsd.online.observer import Observation
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.online.workers import single_blas_thread
 
 from . import messages
 from .measured import (
@@ -628,6 +629,7 @@ class RideMonitorNode(Node):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ridepsd-node`` and ``python -m ridepsd_ros`` (takes --ros-args)."""
+    single_blas_thread()  # small products: BLAS helper threads would only spin
     rclpy.init(args=argv if argv is not None else sys.argv)
     logger = rclpy.logging.get_logger("ride_monitor")
     route_warnings(logger.warning)  # the core's warnings (cache, undamped rail) in the log

@@ -8,12 +8,7 @@
 - end on SIGTERM (the default action, not a handler inherited from the parent, such as
   a ROS node's shutdown handler that would make them ignore it) and ignore SIGINT (a
   Ctrl-C on the terminal reaches the whole process group; the parent decides);
-- run their BLAS on one thread each: the pool already runs one task per core, and
-  OpenBLAS's own threads on top (as many as cores, per worker) made every worker
-  wait on the others' (2 workers on 2 cores: 13 core-seconds for a grid speed that
-  takes 3.6 alone). The limit is set at run time with ``threadpoolctl``, which finds
-  the BLAS library numpy loaded; an environment variable cannot, once numpy is
-  imported (a forked worker inherits the parent's BLAS).
+- run their BLAS on one thread each (:func:`single_blas_thread`).
 
 :func:`terminate_workers` ends a pool's workers at once (cancellation, Ctrl-C), rather
 than waiting for the tasks they are running.
@@ -30,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from threadpoolctl import threadpool_limits
 
-__all__ = ["terminate_workers", "worker_pool"]
+__all__ = ["single_blas_thread", "terminate_workers", "worker_pool"]
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 _WATCHDOG_S = 0.5
@@ -43,6 +38,21 @@ def _watch_parent(parent_pid: int) -> None:
         threading.Event().wait(_WATCHDOG_S)
 
 
+def single_blas_thread() -> None:
+    """Run this process's BLAS on one thread from now on.
+
+    For processes whose products are small or that already run one per core: a
+    precompute worker (2 workers on 2 cores, each with OpenBLAS's 2 threads, spent 13
+    core-seconds on a grid speed that takes 3.6 alone) and the node (its queries are
+    matrix-vector products; after each product OpenBLAS's helper thread spins for about
+    0.1 s: 0.7 core-seconds per 9 new variance pieces in ``scripts/bench_node.py``).
+    Set at run time with ``threadpoolctl``, which finds the BLAS library numpy loaded;
+    an environment variable cannot once numpy is imported (a forked worker inherits
+    the parent's BLAS).
+    """
+    threadpool_limits(limits=1, user_api="blas")
+
+
 def _initialise(parent_pid: int) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -52,7 +62,7 @@ def _initialise(parent_pid: int) -> None:
     if os.getppid() != parent_pid:  # the parent died before the line above
         os._exit(1)
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
-    threadpool_limits(limits=1, user_api="blas")
+    single_blas_thread()
 
 
 def worker_pool(jobs: int) -> ProcessPoolExecutor:
