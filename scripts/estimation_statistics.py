@@ -4,10 +4,11 @@ Synthesises stationary Gaussian records through the fixed-vehicle model's gains 
 40-300 km/h with log-uniform roughness, estimates every section, and prints JSON: bias of
 ln A_v (dB), scatter of error / predicted SE, coverage of the 90 % and 95 % intervals,
 class accuracy away from class boundaries, fault flags; for the bogie and axle box on
-200 m sections, the car body alone on 1 km sections, all three on 1 km sections with the
-healthy vehicle and with the secondary damping halved in the simulated vehicle only.
+200 m sections, the car body alone on 1 km sections, all three on 1 km and on 200 m
+sections with the healthy vehicle and with the secondary damping halved in the simulated
+vehicle only.
 
-    python scripts/estimation_statistics.py [--per-speed 50] [--seed 1]
+    python scripts/estimation_statistics.py [--per-speed 50] [--seed 1] [--runs NAME,...]
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--per-speed", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--runs", help="comma-separated run names (default: all)")
     args = parser.parse_args()
     params = monitor_parameters()
     gains = fixed_gains(params)
@@ -102,9 +104,30 @@ def main():
             _route(15, s + 2, 0.3, 3.0),
             s + 2,
         ),
+        "three_channels_200m_healthy": (
+            tuple(NOISE),
+            200.0,
+            2048.0,
+            gains,
+            _route(n, s + 3, 0.3, 3.0),
+            s + 3,
+        ),
+        "three_channels_200m_damper_halved": (
+            tuple(NOISE),
+            200.0,
+            2048.0,
+            fixed_gains(faulty),
+            _route(n, s + 3, 0.3, 3.0),
+            s + 3,
+        ),
     }
+    chosen = args.runs.split(",") if args.runs else list(runs)
+    unknown = sorted(set(chosen) - set(runs))
+    if unknown:
+        parser.error(f"unknown runs {unknown}; known: {', '.join(runs)}")
     out = {}
-    for name, (channels, length, fs, vehicle_gains, route, seed) in runs.items():
+    for name in chosen:
+        channels, length, fs, vehicle_gains, route, seed = runs[name]
         record, truth = synthesize_route(
             route,
             vehicle_gains,

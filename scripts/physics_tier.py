@@ -16,7 +16,6 @@ detection rate and the roughness shift; writes the route plot.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 from pathlib import Path
@@ -28,6 +27,7 @@ from ridepsd.estimation.models import moving_gains
 from ridepsd.estimation.physics import simulate_measured_route
 from ridepsd.estimation.roughness import (
     DEFAULT_BAND_LIMITS_HZ,
+    Calibration,
     EstimatorOptions,
     calibrate,
 )
@@ -90,13 +90,16 @@ def main():
     base = EstimatorOptions(noise_psd=NOISE, band_limits_hz=limits)
     sections = section_spectra(record, SectionOptions(section_length_m=args.section_length_m))
     if args.calibration:
-        stored = json.loads(Path(args.calibration).read_text())["calibration_db"]
-        calibration = {name: 10 ** (db / 10) for name, db in stored.items()}
+        stored = json.loads(Path(args.calibration).read_text())
+        calibration = Calibration(
+            gains={name: 10 ** (db / 10) for name, db in stored["calibration_db"].items()},
+            se_log=stored["calibration_se_log"],
+        )
         estimated = sections
     else:
         calibration = calibrate(sections[:1], truth.theta[0], gains, params, base)
         estimated = sections[1:]
-    options = dataclasses.replace(base, calibration=calibration)
+    options = calibration.options(base)
     route_estimate = estimate_sections(
         estimated, gains, params, options=options, quality=record.quality
     )
@@ -117,7 +120,8 @@ def main():
         "section_length_m": args.section_length_m,
         "simulated_s": round(simulated, 1),
         "signal_s": round(record.n_samples / record.sample_rate_hz, 1),
-        "calibration_db": {k: float(10 * np.log10(v)) for k, v in calibration.items()},
+        "calibration_db": {k: float(10 * np.log10(v)) for k, v in calibration.gains.items()},
+        "calibration_se_log": calibration.se_log,
         "calibrated_on": args.calibration or "section 0 of this run",
         "inside_95": float(np.mean(inside)),
         "class_right": float(np.mean(right)),

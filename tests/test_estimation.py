@@ -23,7 +23,7 @@ from ridepsd.estimation.records import (
     write_csv,
 )
 from ridepsd.estimation.roughness import EstimatorOptions, calibrate, estimate_section
-from ridepsd.estimation.route import estimate_record
+from ridepsd.estimation.route import estimate_record, estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, WelchCovariance, section_spectra
 from ridepsd.estimation.synthesis import (
     DEFAULT_NOISE_PSD,
@@ -118,6 +118,17 @@ def damper_fault(gains, params):
     )
     route = _route(15, 3, 0.3, 3.0)
     return _run(gains, params, route, THREE, 1000.0, 2048.0, 3, vehicle_gains=fixed_gains(faulty))
+
+
+@pytest.fixture(scope="module")
+def damper_fault_200m(gains, params):
+    """80 sections of 200 m with the three channels, the secondary damping halved in the
+    simulated vehicle only."""
+    faulty = params.replace(
+        vehicle__secondary_damping_ns_per_m=0.5 * params.vehicle.secondary_damping_ns_per_m
+    )
+    route = _route(10, 4, 0.3, 3.0)
+    return _run(gains, params, route, THREE, 200.0, 2048.0, 4, vehicle_gains=fixed_gains(faulty))
 
 
 # --- the estimator's modules document themselves -----------------------------------------
@@ -227,6 +238,50 @@ def test_halved_secondary_damping_is_flagged_in_nine_sections_of_ten(damper_faul
     assert np.mean([s.fault for s in estimate.sections]) >= 0.9
 
 
+def test_halved_secondary_damping_is_flagged_in_nine_of_ten_200_m_sections(damper_fault_200m):
+    estimate, _ = damper_fault_200m
+    assert np.mean([s.fault for s in estimate.sections]) >= 0.9
+
+
+def test_the_fault_flag_accumulates_the_evidence_of_consecutive_sections(
+    damper_fault_200m, gains, params
+):
+    # a 200 m section alone holds too few car-body bins to see the halved damper every
+    # time; the same sections judged one by one are flagged less often than with the
+    # evidence of the four before each (the default window: 1 km)
+    estimate, _ = damper_fault_200m
+    spectra = [s.section for s in estimate.sections]
+    alone = estimate_sections(
+        spectra, gains, params, options=EstimatorOptions(noise_psd=NOISE, fault_window=1)
+    )
+    windowed = np.mean([s.fault for s in estimate.sections])
+    single = np.mean([s.fault for s in alone.sections])
+    assert single < windowed - 0.05, (single, windowed)
+    assert [s.fault_sections for s in estimate.sections[:6]] == [1, 2, 3, 4, 5, 5]
+    assert all(s.fault_sections == 1 for s in alone.sections)
+
+
+def test_a_stated_calibration_error_is_not_read_as_a_vehicle_fault(healthy_three, gains, params):
+    # a car-body gain 1 dB off (a calibration on one short reference section can be):
+    # the body's bands are long-wave, so its own roughness scale absorbs it and only the
+    # body's agreement with the other channels shows it, the same in every section;
+    # accumulated over the 5 km window it reads as a fault, unless the estimator knows
+    # the gain is only known to 1 dB
+    estimate, _ = healthy_three
+    spectra = [s.section for s in estimate.sections[:60]]
+    gain = {"body_acc": 10**0.1}
+    unstated = EstimatorOptions(noise_psd=NOISE, calibration=gain)
+    stated = dataclasses.replace(unstated, calibration_se_log={"body_acc": 0.1 * np.log(10)})
+    flags = {
+        name: np.mean(
+            [s.fault for s in estimate_sections(spectra, gains, params, options=o).sections]
+        )
+        for name, o in (("unstated", unstated), ("stated", stated))
+    }
+    assert flags["unstated"] > 0.5, flags
+    assert flags["stated"] <= 2 / 60, flags  # the healthy rate, 1 %, with 60 sections
+
+
 def test_damper_fault_does_not_drag_the_roughness_beyond_its_interval(damper_fault):
     errors = _errors(*damper_fault)
     # the fault moves the estimate's mean by less than a quarter of the 95 % half-width
@@ -245,9 +300,11 @@ def test_calibration_removes_a_channel_gain_error(gains, params):
     route = [RouteSection(100 / 3.6, 1.0)] * 10 + _route(5, 9)
     record, truth = synthesize_route(route, Louder(), channels=("bogie1_acc",), seed=9)
     spectra = section_spectra(record)
-    gain = calibrate(spectra[:10], 1.0, gains, params)["bogie1_acc"]
+    calibration = calibrate(spectra[:10], 1.0, gains, params)
+    gain = calibration.gains["bogie1_acc"]
     # 10 reference sections of ~0.4 dB each: the gain is known to ~0.15 dB
     assert 10 * np.log10(gain) == pytest.approx(1.0, abs=0.5)
+    assert 10 / np.log(10) * calibration.se_log["bogie1_acc"] == pytest.approx(0.15, abs=0.08)
     options = EstimatorOptions(calibration={"bogie1_acc": gain})
     raw = [estimate_section(s, gains, params).roughness for s in spectra[10:]]
     fixed = [estimate_section(s, gains, params, options).roughness for s in spectra[10:]]

@@ -1,8 +1,6 @@
 """The physics tier's ground truth: the moving track window against the fixed-track
 time-domain simulator, and the estimator on a simulated route."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -63,9 +61,7 @@ def test_estimate_on_a_simulated_route_holds_the_true_roughness():
     limits = dict(DEFAULT_BAND_LIMITS_HZ, wheel1_acc=(2.0, 400.0))
     base = EstimatorOptions(noise_psd=noise, band_limits_hz=limits)
     sections = section_spectra(record)
-    options = dataclasses.replace(
-        base, calibration=calibrate(sections[:1], truth.theta[0], gains, params, base)
-    )
+    options = calibrate(sections[:1], truth.theta[0], gains, params, base).options(base)
     for section in sections[1:]:
         estimate = estimate_section(section, gains, params, options)
         z = np.log(estimate.roughness.a_v / truth.a_v[section.index]) / estimate.roughness.se_log

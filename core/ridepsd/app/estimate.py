@@ -21,7 +21,7 @@ import numpy as np
 from ridepsd.estimation.models import fixed_gains, moving_gains
 from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
 from ridepsd.estimation.records import read_csv, write_csv
-from ridepsd.estimation.roughness import EstimatorOptions, calibrate
+from ridepsd.estimation.roughness import Calibration, EstimatorOptions, calibrate
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, Truth, synthesize_route
@@ -183,22 +183,22 @@ def _parameter_key(params, model: str) -> str:
     return cache_key({"params": dataclasses.asdict(params), "gains": model})
 
 
-def _load_calibration(path, params, model: str) -> dict:
+def _load_calibration(path, params, model: str) -> Calibration:
     document = json.loads(Path(path).read_text())
     if document.get("parameter_key") != _parameter_key(params, model):
         raise ValueError(f"{path} was fitted for another parameter set or model; calibrate again")
-    return {name: float(g) for name, g in document["gains"].items()}
+    return Calibration(
+        gains={name: float(g) for name, g in document["gains"].items()},
+        se_log={name: float(e) for name, e in document.get("se_log", {}).items()},
+    )
 
 
 def run_estimate(args: argparse.Namespace) -> int:
     params = _params(args.params)
     gains = _gains(args.model, params)
-    calibration = (
-        _load_calibration(args.calibration, params, args.model) if args.calibration else {}
-    )
-    options = EstimatorOptions(
-        spectrum=args.spectrum, noise_psd=_noise(args.noise), calibration=calibration
-    )
+    options = EstimatorOptions(spectrum=args.spectrum, noise_psd=_noise(args.noise))
+    if args.calibration:
+        options = _load_calibration(args.calibration, params, args.model).options(options)
     truth = Truth.read(args.truth) if args.truth else None
     record = read_csv(args.record)
     spectra = section_spectra(record, SectionOptions(section_length_m=args.section_length_m))
@@ -216,16 +216,20 @@ def run_estimate(args: argparse.Namespace) -> int:
                 {
                     "parameter_key": _parameter_key(params, args.model),
                     "reference": {"section": int(index), "a_v_cm2_rad_per_m": float(a_v)},
-                    "gains": fitted,
+                    "gains": fitted.gains,
+                    "se_log": fitted.se_log,
                 },
                 indent=1,
             )
         )
         print(
             "calibration gains (dB): "
-            + ", ".join(f"{name} {10 * np.log10(g):+.2f}" for name, g in fitted.items())
+            + ", ".join(
+                f"{name} {10 * np.log10(g):+.2f} (± {10 / np.log(10) * fitted.se_log[name]:.2f})"
+                for name, g in fitted.gains.items()
+            )
         )
-        options = dataclasses.replace(options, calibration=fitted)
+        options = fitted.options(options)
     if not spectra:
         raise ValueError(f"{args.record}: no full {args.section_length_m:g} m section")
     route = estimate_sections(

@@ -52,6 +52,7 @@ from ridepsd.model.spectra import TrackSpectrum, roughness_class_bounds, spectru
 
 __all__ = [
     "BandFit",
+    "Calibration",
     "ChannelFit",
     "EstimatorOptions",
     "RoughnessEstimate",
@@ -82,6 +83,10 @@ class EstimatorOptions:
         Bands used per channel (also cut at 0.8 x Nyquist and 3 Welch bins).
     calibration : dict of str -> float
         Per-channel gains g_c (from :func:`calibrate`; default 1).
+    calibration_se_log : dict of str -> float
+        Standard error of ln g_c (from :func:`calibrate`; default 0): a persistent error,
+        added to every section's roughness interval and to the vehicle-fault tests, which
+        would otherwise read a calibration error accumulated over sections as a fault.
     passing_mask_bins : float
         Bins within this many bins of a sleeper-passing multiple are masked.
     levels : tuple of float
@@ -90,6 +95,11 @@ class EstimatorOptions:
         False-alarm rate of one band's deviation flag.
     fault_false_alarm : float
         False-alarm rate of a section's vehicle-fault flag (all its tests together).
+    fault_window : int
+        Sections whose evidence the vehicle-fault flag accumulates: this one and up to
+        ``fault_window - 1`` before it (5 sections of 200 m: 1 km of track). A degraded
+        damper moves every section's channel ratios the same way; a chance misfit does
+        not persist.
     min_bins : int
         A band needs this many unmasked bins.
     """
@@ -98,10 +108,12 @@ class EstimatorOptions:
     noise_psd: dict = field(default_factory=dict)
     band_limits_hz: dict = field(default_factory=lambda: dict(DEFAULT_BAND_LIMITS_HZ))
     calibration: dict = field(default_factory=dict)
+    calibration_se_log: dict = field(default_factory=dict)
     passing_mask_bins: float = 1.5
     levels: tuple = (0.9, 0.95)
     band_false_alarm: float = 0.01
     fault_false_alarm: float = 0.01
+    fault_window: int = 5
     min_bins: int = 2
 
     def __post_init__(self):
@@ -114,6 +126,8 @@ class EstimatorOptions:
         for rate in (self.band_false_alarm, self.fault_false_alarm):
             if not 0 < rate < 0.5:
                 raise ValueError(f"false-alarm rate {rate!r}: need 0 < rate < 0.5")
+        if not (isinstance(self.fault_window, int) and self.fault_window >= 1):
+            raise ValueError(f"fault_window = {self.fault_window!r}: need an integer >= 1")
 
     @property
     def track(self) -> TrackSpectrum:
@@ -215,6 +229,7 @@ class SectionEstimate:
     fault: bool
     fault_p_value: float
     excluded_channels: tuple = ()
+    fault_sections: int = 1
 
     def to_dict(self) -> dict:
         """JSON-ready summary (no arrays)."""
@@ -229,6 +244,7 @@ class SectionEstimate:
             "discarded": dict(s.discarded),
             "fault": self.fault,
             "fault_p_value": self.fault_p_value,
+            "fault_sections": self.fault_sections,
             "excluded_channels": list(self.excluded_channels),
             "channels": {},
         }
@@ -450,6 +466,8 @@ def estimate_section(
     gains: GainSource,
     params: ModelParameters,
     options: EstimatorOptions | None = None,
+    *,
+    previous: tuple = (),
 ) -> SectionEstimate:
     """Roughness, class probabilities, band deviations and the vehicle's fit in one section.
 
@@ -462,6 +480,9 @@ def estimate_section(
     params : ModelParameters
         The model (its sleeper spacing sets the masked passing frequencies).
     options : EstimatorOptions, optional
+    previous : tuple of SectionEstimate
+        The estimates of the sections before this one, oldest first: the vehicle-fault
+        flag accumulates the last ``options.fault_window - 1`` of them with this one.
     """
     options = options or EstimatorOptions()
     spacing = params.track.sleeper_spacing_m
@@ -475,16 +496,18 @@ def estimate_section(
             _deviance(bands, theta) if np.isfinite(theta) and len(bands) > 1 else (0.0, 1.0)
         )
         fits[name] = ChannelFit(name, tuple(bands), theta, se, deviance, p_value)
-    fault_p, culprit = _vehicle_tests(fits)
+    window = previous[max(len(previous) - options.fault_window + 1, 0) :]
+    history = [e.channels for e in window] + [fits]
+    fault_p, culprit = _vehicle_tests(history, set(fits), options.calibration_se_log)
     fault = bool(fault_p < options.fault_false_alarm)
     # channels that the vehicle's fault has moved must not move the roughness estimate:
     # drop the most implicated one until the others agree (or one is left)
-    kept, p_kept = dict(fits), fault_p
+    kept, p_kept = set(fits), fault_p
     while p_kept < options.fault_false_alarm and len(kept) > 1 and culprit is not None:
-        del kept[culprit]
-        p_kept, culprit = _vehicle_tests(kept)
+        kept.discard(culprit)
+        p_kept, culprit = _vehicle_tests(history, kept, options.calibration_se_log)
     excluded = tuple(name for name in fits if name not in kept)
-    roughness = _combined(kept, options)
+    roughness = _combined({n: f for n, f in fits.items() if n in kept}, options)
     return SectionEstimate(
         section=section,
         roughness=roughness,
@@ -492,24 +515,52 @@ def estimate_section(
         fault=fault,
         fault_p_value=float(fault_p),
         excluded_channels=excluded,
+        fault_sections=len(history),
     )
 
 
-def _vehicle_tests(fits: dict) -> tuple[float, str | None]:
-    """The section's vehicle-fault p-value (Bonferroni over its tests) and the channel most
-    implicated. Tests: each channel's deviance (its spectrum's shape) and, for each pair
-    of channels, the agreement of their own roughness scales (one irregularity drives all;
-    a damper changes the ratio body / bogie or bogie / axle box, which no roughness can),
-    z = ln(theta_a / theta_b) / sqrt(SE_a² + SE_b²) — the channels' errors are positively
+def _vehicle_tests(history: list, names: set, calibration_se_log: dict) -> tuple[float, str | None]:
+    """The vehicle-fault p-value (Bonferroni over its tests) of the sections' channel fits
+    ``history`` (oldest first, the current section last), over the channels ``names``,
+    and the channel most implicated; ``calibration_se_log``: the channels' calibration
+    errors (:attr:`EstimatorOptions.calibration_se_log`).
+
+    Tests: each channel's deviance in the current section (its spectrum's shape) and,
+    for each pair of channels, the agreement of their own roughness scales over the
+    sections (one irregularity drives all; a damper changes the ratio body / bogie or
+    bogie / axle box, which no roughness can): per section d = ln(theta_a / theta_b)
+    with variance SE_a² + SE_b², combined by inverse variance,
+    z = sum(d / var) / sqrt(sum(1 / var)). The channels' errors are positively
     correlated (same irregularity), so this variance is an upper bound and the test
-    conservative."""
-    tests: list[tuple[float, tuple[str, ...]]] = [(f.p_value, (n,)) for n, f in fits.items()]
-    names = [n for n, f in fits.items() if np.isfinite(f.theta) and np.isfinite(f.theta_se_log)]
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            fa, fb = fits[a], fits[b]
-            z = np.log(fa.theta / fb.theta) / np.hypot(fa.theta_se_log, fb.theta_se_log)
-            tests.append((float(2 * scipy.stats.norm.sf(abs(z))), (a, b)))
+    conservative; the sections are disjoint stretches of track, so their d are
+    independent. The deviances are not summed over sections: with few Welch
+    degrees of freedom per band (the car body's) each is a little heavier-tailed than
+    its chi-square law, and a sum over 5 km of car-body sections flagged 2.5 % of
+    healthy ones instead of 1 %. With one section these are that section's own tests.
+    """
+    current = history[-1]
+    tests: list[tuple[float, tuple[str, ...]]] = [
+        (current[name].p_value, (name,)) for name in sorted(names) if name in current
+    ]
+    usable = sorted(names)
+    for i, a in enumerate(usable):
+        for b in usable[i + 1 :]:
+            weight, total = 0.0, 0.0
+            for h in history:
+                fa, fb = h.get(a), h.get(b)
+                if fa is None or fb is None:
+                    continue
+                variance = fa.theta_se_log**2 + fb.theta_se_log**2
+                if not (np.isfinite(fa.theta * fb.theta * variance) and variance > 0):
+                    continue
+                weight += 1.0 / variance
+                total += np.log(fa.theta / fb.theta) / variance
+            if weight > 0:
+                # the mean over the sections, and its variance: theirs plus the gains'
+                # calibration errors, which are the same in every section
+                known = calibration_se_log.get(a, 0.0) ** 2 + calibration_se_log.get(b, 0.0) ** 2
+                z = (total / weight) / np.sqrt(1.0 / weight + known)
+                tests.append((float(2 * scipy.stats.norm.sf(abs(z))), (a, b)))
     if not tests:
         return 1.0, None
     p_value = min(1.0, min(p for p, _ in tests) * len(tests))
@@ -523,19 +574,22 @@ def _vehicle_tests(fits: dict) -> tuple[float, str | None]:
 
 
 def _combined(fits: dict, options: EstimatorOptions) -> RoughnessEstimate | None:
-    """theta from the most informative channel in each band."""
-    best: dict[float, BandFit] = {}
-    for fit in fits.values():
+    """theta from the most informative channel in each band; its standard error holds
+    the channels' calibration errors too."""
+    best: dict[float, tuple[str, BandFit]] = {}
+    for name, fit in fits.items():
         for band in fit.bands:
             key = round(band.centre_hz, 6)
-            if key not in best or _information(band) > _information(best[key]):
-                best[key] = band
-    bands = [b for b in best.values() if b.expected_long > 0]
-    if not bands:
+            if key not in best or _information(band) > _information(best[key][1]):
+                best[key] = (name, band)
+    chosen = [(name, b) for name, b in best.values() if b.expected_long > 0]
+    if not chosen:
         return None
+    bands = [b for _, b in chosen]
     theta, se = _fit_theta(bands)
     if not np.isfinite(theta):
         return None
+    se = float(np.hypot(se, _calibration_error(chosen, theta, options.calibration_se_log)))
     reference = options.track.roughness
     a_v = theta * reference
     intervals = {}
@@ -561,16 +615,55 @@ def _combined(fits: dict, options: EstimatorOptions) -> RoughnessEstimate | None
     )
 
 
+def _calibration_error(chosen, theta: float, calibration_se_log: dict) -> float:
+    """Standard error of ln theta from the calibration errors of the channels whose bands
+    ``chosen`` ((channel, band) pairs) it was fitted on: an error d in ln g_c scales the
+    model part of c's bands, which moves the ML ln theta by -d times c's share
+    sum_b (nu/2) (theta a_b / mu_b) (m_b / mu_b) / sum_b (nu/2) (theta a_b / mu_b)²
+    (implicit differentiation of the score; m_b the model part, mu_b with the noise).
+    Channels' errors taken as independent."""
+    if not calibration_se_log:
+        return 0.0
+    share: dict[str, float] = {}
+    info = 0.0
+    for name, b in chosen:
+        mu = b.expected(theta)
+        long = theta * b.expected_long / mu
+        info += 0.5 * b.dof * long**2
+        model = (theta * b.expected_long + b.expected_short) / mu
+        share[name] = share.get(name, 0.0) + 0.5 * b.dof * long * model
+    return float(
+        np.sqrt(sum((v / info * calibration_se_log.get(n, 0.0)) ** 2 for n, v in share.items()))
+    )
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Per-channel gains g_c fitted on reference sections of known roughness, and the
+    standard errors of their logarithms (what :class:`EstimatorOptions` takes as
+    ``calibration`` and ``calibration_se_log``)."""
+
+    gains: dict
+    se_log: dict
+
+    def options(self, options: EstimatorOptions) -> EstimatorOptions:
+        """``options`` with these gains and their errors."""
+        return dataclasses.replace(
+            options, calibration=dict(self.gains), calibration_se_log=dict(self.se_log)
+        )
+
+
 def calibrate(
     sections,
     true_theta: float,
     gains: GainSource,
     params: ModelParameters,
     options: EstimatorOptions | None = None,
-) -> dict[str, float]:
+) -> Calibration:
     """Per-channel gains g_c from reference sections of known roughness (theta known):
-    the ML scale of each channel's expected bands, to put in
-    :attr:`EstimatorOptions.calibration`."""
+    the ML scale of each channel's expected bands, with the standard error of its
+    logarithm (one 200 m section: about 0.2 for the car body, 0.1 for the bogie and the
+    axle box); :meth:`Calibration.options` puts both into the estimator's options."""
     options = options or EstimatorOptions()
     spacing = params.track.sleeper_spacing_m
     collected: dict[str, list] = {}
@@ -578,7 +671,7 @@ def calibrate(
         for name, spectrum in section.spectra.items():
             bands = _channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
             collected.setdefault(name, []).extend(bands)
-    out = {}
+    out, errors = {}, {}
     for name, bands in collected.items():
         # the scale of the whole model term: fit theta with the short part scaled alike
         scaled = [
@@ -587,6 +680,7 @@ def calibrate(
             )
             for b in bands
         ]
-        gain, _ = _fit_theta(scaled)
+        gain, se = _fit_theta(scaled)
         out[name] = gain * float(options.calibration.get(name, 1.0))
-    return out
+        errors[name] = se
+    return Calibration(out, errors)

@@ -289,6 +289,6 @@ def estimate_sections(
     out = []
     with ProgressBar(len(spectra), "estimate", "sections", enabled=progress) as bar:
         for done, section in enumerate(spectra, start=1):
-            out.append(estimate_section(section, gains, params, options))
+            out.append(estimate_section(section, gains, params, options, previous=tuple(out)))
             bar.update(done)
     return RouteEstimate(tuple(out), options, dict(quality or {}))

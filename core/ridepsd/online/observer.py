@@ -38,7 +38,7 @@ FRA classes 1-6 span 8 dB on either side of class 4; a factor 1000 is a unit err
 from __future__ import annotations
 
 import math
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -379,18 +379,20 @@ def estimate_observed(
     params: ModelParameters,
     settings: ObserverSettings,
     counts: Counter | None = None,
+    previous: tuple = (),
 ) -> SectionEstimate | None:
     """The estimate of a closed section, or None when no channel is left.
 
     A channel whose own roughness scale is more than ``settings.max_level_db`` from the
     configured spectrum is dropped (counted ``<channel>:implausible_level`` in ``counts``)
-    and the section estimated again without it.
+    and the section estimated again without it. ``previous``: the estimates before it
+    (:func:`ridepsd.estimation.roughness.estimate_section`).
     """
     counts = counts if counts is not None else Counter()
     spectra, discarded = dict(section.spectra), dict(section.discarded)
     while spectra:
         current = replace(section, spectra=dict(spectra), discarded=dict(discarded))
-        estimate = estimate_section(current, gains, params, settings.estimator)
+        estimate = estimate_section(current, gains, params, settings.estimator, previous=previous)
         implausible = [
             name
             for name, fit in estimate.channels.items()
@@ -455,6 +457,8 @@ class Observation:
         self.observer = Observer(settings)
         self.gains, self.params = gains, params
         self.pending: list[SectionSpectra] = []
+        # the estimates the next section's vehicle-fault flag accumulates
+        self.recent: deque = deque(maxlen=max(settings.estimator.fault_window - 1, 0))
 
     @property
     def settings(self) -> ObserverSettings:
@@ -494,7 +498,12 @@ class Observation:
             section = self.pending[0]
             try:
                 estimate = estimate_observed(
-                    section, self.gains, self.params, self.settings, self.counts
+                    section,
+                    self.gains,
+                    self.params,
+                    self.settings,
+                    self.counts,
+                    previous=tuple(self.recent),
                 )
             except NotPreparedError:
                 break
@@ -507,5 +516,6 @@ class Observation:
             self.pending.pop(0)
             if estimate is not None:
                 self.counts["sections_estimated"] += 1
+                self.recent.append(estimate)
                 out.append(estimate)
         return out
