@@ -276,6 +276,7 @@ def section_arrays(
         float(estimate.fault),
         estimate.fault_p_value,
         len(estimate.excluded_channels),
+        estimate.fault_sections,
     ]
     out[fault_topic(node_name)] = (
         [("vehicle fault: " + ",".join(FAULT_KEYS), len(FAULT_KEYS))],

@@ -89,7 +89,7 @@ ROUGHNESS_KEYS = (
     *[f"p_class_{c}" for c in range(1, 7)],
     "bands",
 )
-FAULT_KEYS = ("section", "fault", "p_value", "excluded_channels")
+FAULT_KEYS = ("section", "fault", "p_value", "excluded_channels", "sections_accumulated")
 
 
 def measured_input_topic(channel: str) -> str:
