@@ -51,6 +51,14 @@ class PhysicsOptions:
         Output rate of every channel (an integer divisor of the simulation rate).
     top_frequency_hz : float
         Profile wavelengths shorter than (slowest speed) / this are left out.
+    longest_wavelength_m : float
+        Profile wavelengths longer than this are left out (the car body's lowest
+        estimator band, 0.5 Hz, is at 139 m at 250 km/h). Without a bound the profile
+        reached a quarter of its own length (10 km on a 24 km route), whose variance
+        grows without limit and leaked through every roughness step at a section
+        boundary (a change of scale of the long waves) into the car body's bands:
+        +0.8, +1.5, +4.8 dB median excess in the body for small, medium and large
+        steps, none in the bogie, on a 24 km route.
     ramp_m, fade_m, warmup_m : float
         Speed ramp at a change of speed; roughness fade at a section boundary; run-in.
     """
@@ -58,6 +66,7 @@ class PhysicsOptions:
     simulation_rate_hz: float = 8192.0
     sample_rate_hz: float = 2048.0
     top_frequency_hz: float = 1000.0
+    longest_wavelength_m: float = 300.0
     ramp_m: float = 60.0
     fade_m: float = 2.0
     warmup_m: float = 60.0
@@ -140,7 +149,7 @@ def simulate_measured_route(
     # the profile over [-back, length + 1], two independent parts
     n_points = int(2 ** np.ceil(np.log2((length + back + 2.0) / PROFILE_STEP_M)))
     top = 2.0 * np.pi * options.top_frequency_hz / speeds.min()
-    low = 2.0 * np.pi / (n_points * PROFILE_STEP_M) * 4
+    low = max(2.0 * np.pi / options.longest_wavelength_m, 8.0 * np.pi / (n_points * PROFILE_STEP_M))
     parts = []
     for long in (True, False):
         band = (low, min(top, 0.9 * np.pi / PROFILE_STEP_M))
