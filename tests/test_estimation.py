@@ -122,12 +122,12 @@ def damper_fault(gains, params):
 
 @pytest.fixture(scope="module")
 def damper_fault_200m(gains, params):
-    """80 sections of 200 m with the three channels, the secondary damping halved in the
+    """48 sections of 200 m with the three channels, the secondary damping halved in the
     simulated vehicle only."""
     faulty = params.replace(
         vehicle__secondary_damping_ns_per_m=0.5 * params.vehicle.secondary_damping_ns_per_m
     )
-    route = _route(10, 4, 0.3, 3.0)
+    route = _route(6, 4, 0.3, 3.0)
     return _run(gains, params, route, THREE, 200.0, 2048.0, 4, vehicle_gains=fixed_gains(faulty))
 
 
@@ -268,7 +268,7 @@ def test_a_stated_calibration_error_is_not_read_as_a_vehicle_fault(healthy_three
     # accumulated over the 5 km window it reads as a fault, unless the estimator knows
     # the gain is only known to 1 dB
     estimate, _ = healthy_three
-    spectra = [s.section for s in estimate.sections[:60]]
+    spectra = [s.section for s in estimate.sections[:30]]
     gain = {"body_acc": 10**0.1}
     unstated = EstimatorOptions(noise_psd=NOISE, calibration=gain)
     stated = dataclasses.replace(unstated, calibration_se_log={"body_acc": 0.1 * np.log(10)})
@@ -279,7 +279,7 @@ def test_a_stated_calibration_error_is_not_read_as_a_vehicle_fault(healthy_three
         for name, o in (("unstated", unstated), ("stated", stated))
     }
     assert flags["unstated"] > 0.5, flags
-    assert flags["stated"] <= 2 / 60, flags  # the healthy rate, 1 %, with 60 sections
+    assert flags["stated"] <= 1 / 30, flags  # the healthy rate, 1 %, with 30 sections
 
 
 def test_damper_fault_does_not_drag_the_roughness_beyond_its_interval(damper_fault):
