@@ -20,6 +20,7 @@ from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.roughness import EstimatorOptions, estimate_section
 from ridepsd.estimation.spectra import section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthesize_route
+from ridepsd.online.workers import single_blas_thread
 
 # the synthetic sensors' noise floors, (m/s^2)^2/Hz
 NOISE = {c: DEFAULT_NOISE_PSD[c] for c in ("body_acc", "bogie1_acc", "wheel1_acc")}
@@ -30,6 +31,10 @@ def main():
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--sections", type=int, default=40)
     args = parser.parse_args()
+    # as the node runs the estimator: OpenBLAS's helper thread would spin after each
+    # small product and count as this process's CPU (128 ms per section on a busy
+    # machine instead of 15)
+    single_blas_thread()
     params = monitor_parameters()
     gains = fixed_gains(params)
     speeds = (80, 160, 250, 120)
