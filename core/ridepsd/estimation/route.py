@@ -289,6 +289,7 @@ def estimate_sections(
     out = []
     with ProgressBar(len(spectra), "estimate", "sections", enabled=progress) as bar:
         for done, section in enumerate(spectra, start=1):
-            out.append(estimate_section(section, gains, params, options, previous=tuple(out)))
+            window = tuple(out[max(len(out) - options.fault_window + 1, 0) :])
+            out.append(estimate_section(section, gains, params, options, previous=window))
             bar.update(done)
     return RouteEstimate(tuple(out), options, dict(quality or {}))
