@@ -20,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "WAVENUMBER_GRID_FROM_HZ",
+    "WAVENUMBER_POINTS_PER_BAY",
     "band_weights",
     "frequency_grid",
     "integrate_psd",
@@ -32,6 +33,9 @@ __all__ = [
 P2_BAND_HZ = (40.0, 70.0)
 P2_BAND_STEP_HZ = 0.05
 WAVENUMBER_GRID_FROM_HZ = 200.0
+# the predictor's wavenumber points per bay (a multiple of it also suits the harmonic
+# solver's node grid, on which such points fall)
+WAVENUMBER_POINTS_PER_BAY = 24
 _SAME_POINT_REL = 1e-12
 _PASSING_REL_OFFSETS = np.array([-0.02, -0.01, -0.004, 0.0, 0.004, 0.01, 0.02])
 

@@ -74,8 +74,13 @@ class VehicleMatrices:
 
     def dynamic_stiffness(self, angular_frequency_rad_s: np.ndarray) -> np.ndarray:
         """K + i w C - w² M for each w: shape (n_freq, 10, 10), complex."""
-        w = np.asarray(angular_frequency_rad_s, dtype=float)[:, None, None]
-        return self.stiffness - w**2 * self.mass + 1j * w * self.damping
+        w = np.asarray(angular_frequency_rad_s, dtype=float)[:, None]
+        n = self.mass.shape[0]
+        parts = np.empty((w.shape[0], n * n, 2))  # real and imaginary parts, contiguous rows
+        np.multiply(-(w**2), self.mass.ravel(), out=parts[..., 0])
+        parts[..., 0] += self.stiffness.ravel()
+        np.multiply(w, self.damping.ravel(), out=parts[..., 1])
+        return parts.view(complex).reshape(w.shape[0], n, n)
 
 
 def _connection(n_dof: int, upper: dict[int, float], lower: dict[int, float]) -> np.ndarray:

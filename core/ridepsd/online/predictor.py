@@ -41,6 +41,7 @@ from ridepsd.estimation.models import UnitGains, blend_gains
 from ridepsd.grids import (
     P2_BAND_HZ,
     P2_BAND_STEP_HZ,
+    WAVENUMBER_POINTS_PER_BAY,
     band_weights,
     frequency_grid,
     interpolate_rows,
@@ -131,7 +132,7 @@ class PredictorConfig:
     f_min_hz: float = 0.5
     f_max_hz: float = 2000.0
     n_log: int = 1200
-    quadrature_points_per_bay: int = 24
+    quadrature_points_per_bay: int = WAVENUMBER_POINTS_PER_BAY
     m: int = PREDICTOR_RING_CELLS
     solver: str = "harmonic"
     steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE

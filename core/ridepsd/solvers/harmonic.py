@@ -65,7 +65,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse
 
+from ridepsd.grids import WAVENUMBER_POINTS_PER_BAY
 from ridepsd.model.channels import PREDICTED_CHANNELS, channel
 from ridepsd.model.geometry import wheel_positions
 from ridepsd.model.params import ModelParameters
@@ -90,6 +92,14 @@ __all__ = [
 DEFAULT_HARMONICS = 4
 _GAUSS_POINTS = 64
 _BOGIES = ((0, 1), (2, 3))
+# Track side on a grid (module docstring): Lagrange interpolation through this many
+# equally spaced nodes, spaced at most the least damped track pole's decay rate / 6
+INTERPOLATION_NODES = 8
+_SPACING_PER_DECAY = 3.0
+# a frequency within this fraction of a node spacing of a node is taken on the node
+_ON_NODE = 1e-6
+# more nodes per passing period than this: every frequency's maps computed exactly
+_MAX_NODES_PER_TURN = 1536
 
 
 def shape_transform(kappa: np.ndarray, length_m: float) -> np.ndarray:
@@ -117,49 +127,58 @@ class HarmonicModel:
         K: harmonics -K..K of the sleeper-passing frequency.
     m : int
         Cells of each bogie's ring.
-    r : ndarray of int, (n_r,)
-        Doppler indices r (shifted frequency w + r Omega / m).
-    load : ndarray, (4, 2K+1, n_r, 2) complex
-        L_k(n m - r) (zero where |q| > q_max).
-    shape : ndarray, (n_q, 2) complex
+    q_max : int
+        Wavenumbers kappa_q, |q| <= q_max, kept in every sum over q.
+    shape : ndarray, (2 q_max + 1, 2) complex
         Q(kappa_q) for q = -q_max..q_max.
-    reversed_maps : ndarray, (4 n_q, n_lags (4K+1)) complex
-        The factored kernel (:func:`moving_point_kernel`): V[(q, a, b), (s, d)] =
-        Q(kappa_q)_b W[q, a, s, d], rows in decreasing q (so that r = n m - q increases),
+    shape_blocks : ndarray, (blocks, m, 2) complex
+        The same in the order of a row's Doppler run: entry (beta, i) is
+        q = q_max - beta m - i (zero beyond -q_max).
+    kernel_maps : ndarray, (blocks, 2 m, n_lags (4K+1)) complex
         W[q, a, s, d] = conj(Q(kappa_{q + d m}))_a exp(i kappa_q lag_s) / m (zero where
-        |q + d m| > q_max).
+        |q + d m| > q_max), rows (i, a) in the run's block order: the kernel factors
+        are G[s, d] = sum_{q, a} (R Q)_a W[q, a, s, d] (:func:`moving_point_kernel`).
+    acc_maps : ndarray, (blocks, 2 m, 2 (4K+1)) complex
+        The columns of ``kernel_maps`` of the lags from wheel 1 to the wheels of bogie 1
+        (the rail acceleration under wheel 1).
     lags : ndarray, (n_lags,)
         The distinct p_i - p_k (cells) of wheels i, k on one bogie.
     lag_index : ndarray of int, (4, 4)
         Index into ``lags`` of p_i - p_k (-1 for wheels of different bogies).
+    positions : ndarray, (4,)
+        p_i: wheel positions in cells (track-fixed frame, node 0 = wheel 1).
     poles : ndarray, (m, 8) complex
         State-space poles of the reduced cell of each propagation constant j.
-    residues : ndarray, (m, 8, 8) complex
-        Their residues, entries (row, column) flattened: R_j(w)[row, column] =
-        sum_p residues[j, p, 2 row + column] / (i w - poles[j, p]); rows w_a, theta_a,
-        sleeper, ballast; columns the unit loads on w_a, theta_a.
+    folded_residues : ndarray, (blocks, m, 8, 4) complex
+        Their residues times Q for the run's entries: R_j(w) Q(kappa_q) =
+        sum_p folded_residues[beta, i, p] / (i w - poles[j, p]) for q = q_max - beta m - i,
+        j = (q_max - i) mod m; rows w_a, theta_a, sleeper, ballast (the reduced cell's
+        response to the load Q on the rail interface).
+    node_spacing_rad_s : float
+        Largest spacing of the track-map nodes: the least damped cell pole's decay rate
+        / 6 (module docstring, "Track side on a grid").
     vehicle : VehicleMatrices
     vehicle_parameters : VehicleParameters
         (for the channels at a position on the car body)
     contact_stiffness_n_per_m : float
     wheel_lags_s : ndarray, (4,)
-    positions : ndarray, (4,)
-        p_i: wheel positions in cells (track-fixed frame, node 0 = wheel 1).
     """
 
     speed_mps: float
     period_s: float
     harmonics: int
     m: int
-    r: np.ndarray
-    load: np.ndarray
+    q_max: int
     shape: np.ndarray
-    reversed_maps: np.ndarray
+    shape_blocks: np.ndarray
+    kernel_maps: np.ndarray
+    acc_maps: np.ndarray
     lags: np.ndarray
     lag_index: np.ndarray
     positions: np.ndarray
     poles: np.ndarray
-    residues: np.ndarray
+    folded_residues: np.ndarray
+    node_spacing_rad_s: float
     vehicle: object
     vehicle_parameters: object
     contact_stiffness_n_per_m: float
@@ -184,16 +203,6 @@ def harmonic_model(
     spacing = params.track.sleeper_spacing_m
     wheels = wheel_positions(params)
     positions = wheels.x_m / spacing  # p_i in cells, track-fixed frame, node 0 = wheel 1
-    n_values = np.arange(-harmonics, harmonics + 1)
-    r = np.arange(-(harmonics * m + q_max), harmonics * m + q_max + 1)
-    q = n_values[:, None] * m - r[None, :]  # (2K+1, n_r)
-    inside = np.abs(q) <= q_max
-    kappa = 2.0 * np.pi * q / m
-    shape = shape_transform(kappa.ravel(), spacing).reshape(*q.shape, 2)
-    shape = np.where(inside[..., None], shape, 0.0)
-    phase = np.exp(1j * kappa[None] * positions[:, None, None])  # (4, 2K+1, n_r)
-    load = shape[None] * np.conj(phase)[..., None]
-
     lags, lag_index = _bogie_lags(positions)
     q_all = np.arange(-q_max, q_max + 1)
     kappa_q = 2.0 * np.pi * q_all / m
@@ -205,24 +214,35 @@ def harmonic_model(
     shifted = np.where((np.abs(q_shift) <= q_max)[..., None], shifted, 0.0)
     lag_phase = np.exp(1j * kappa_q[:, None] * lags[None, :])  # (n_q, n_lags)
     observe = np.conj(shifted).transpose(0, 2, 1)[:, :, None, :] * lag_phase[:, None, :, None] / m
-    maps = shape_q[:, None, :, None, None] * observe[:, :, None]  # (n_q, a, b, s, d)
-    reversed_maps = np.ascontiguousarray(maps[::-1].reshape(4 * q_all.size, -1))
-    poles, residues = _cell_poles(params, m)
+    # the run's order (decreasing q), padded with zeros to whole blocks of m
+    blocks = -(-q_all.size // m)
+    pad = blocks * m - q_all.size
+    observe = np.concatenate([observe[::-1], np.zeros((pad, *observe.shape[1:]))])
+    shape_blocks = np.concatenate([shape_q[::-1], np.zeros((pad, 2))]).reshape(blocks, m, 2)
+    kernel_maps = observe.reshape(blocks, 2 * m, lags.size * d_values.size)
+    acc_lags = [lag_index[0, k] for k in _BOGIES[0]]
+    acc_maps = observe[:, :, acc_lags, :].reshape(blocks, 2 * m, -1)
+    poles, residues = _cell_poles(params, m)  # (m, 8), (m, 8, 4, 2)
+    # sum_b residues[j, p, row, b] Q_b of the run's entries (j = (q_max - i) mod m)
+    j = np.mod(q_max - np.arange(m), m)
+    folded_residues = np.einsum("ipab,kib->kipa", residues[j], shape_blocks)
     vehicle = vehicle_matrices(params.vehicle)
     return HarmonicModel(
         speed_mps=float(speed_mps),
         period_s=spacing / speed_mps,
         harmonics=int(harmonics),
         m=int(m),
-        r=r,
-        load=load,
+        q_max=q_max,
         shape=shape_q,
-        reversed_maps=reversed_maps,
+        shape_blocks=np.ascontiguousarray(shape_blocks),
+        kernel_maps=np.ascontiguousarray(kernel_maps),
+        acc_maps=np.ascontiguousarray(acc_maps),
         lags=lags,
         lag_index=lag_index,
         positions=positions,
         poles=poles,
-        residues=residues.reshape(m, 8, 8),
+        folded_residues=np.ascontiguousarray(folded_residues),
+        node_spacing_rad_s=float(np.min(-poles.real)) / _SPACING_PER_DECAY,
         vehicle=vehicle,
         vehicle_parameters=params.vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
@@ -265,19 +285,38 @@ def harmonic_pseudo_responses(
     channels: tuple[str, ...] = PREDICTED_CHANNELS,
     n_samples: int = 16,
     chunk: int = 256,
+    *,
+    interpolate: bool = True,
 ) -> np.ndarray:
     """Pseudo-responses at t_q = q T / n_samples, q = 0..n_samples: (K + 1, n_channels, nf).
 
-    Same layout as :func:`ridepsd.solvers.pem.pseudo_responses`. Frequencies a whole
-    number of sleeper-passing periods apart share their track side (module docstring).
+    Same layout as :func:`ridepsd.solvers.pem.pseudo_responses`. With ``interpolate``
+    (the default) the track maps come from the node grid of the module docstring ("Track
+    side on a grid"); without, every frequency's own maps are computed (exact, slower).
+    A frequency's responses do not depend on the other frequencies of the call.
     """
     f = np.asarray(frequencies_hz, dtype=float)
     if f.ndim != 1 or np.any(~(f > 0.0)):
         raise ValueError("frequencies_hz must be a 1-D array of positive frequencies")
-    out = np.empty((n_samples + 1, len(channels), f.size), dtype=complex)
     w = 2.0 * np.pi * f
-    for members, track in _track_sides(model, w, chunk):
-        out[:, :, members] = _responses(model, w[members], track, channels, n_samples)
+    times = np.arange(n_samples + 1) * model.period_s / n_samples  # 0..T, as in pem
+    local_maps = _local_maps(model, times)
+    interpolate = interpolate and _nodes_per_turn(model) is not None
+    grid = _node_grid(model, w, local_maps) if interpolate else None
+    big_k = model.harmonics
+    w_harmonic = w[:, None] + np.arange(-big_k, big_k + 1) * (2.0 * np.pi / model.period_s)
+    vehicle, which = _vehicle_columns(model, w_harmonic, None if grid is None else grid.spacing)
+    assembly = _assembly(model)
+    out = np.empty((times.size, len(channels), f.size), dtype=complex)
+    for start in range(0, f.size, chunk):
+        members = np.arange(start, min(start + chunk, f.size))
+        if grid is None:
+            maps = _track_rows(model, w[members], -big_k, 2 * big_k + 1, local_maps)
+        else:
+            maps = grid.maps(members, big_k)
+        out[:, :, members] = _responses(
+            model, assembly, w[members], maps, vehicle[which[members]], channels, times
+        )
     return out
 
 
@@ -300,7 +339,8 @@ def harmonic_unit_spectrum_response(
 
 def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarray):
     """A_ik(n', n): rail deflection at wheel i, harmonic n', per unit upward force of
-    wheel k at harmonic n (m/N), for each frequency: (nf, 4, 2K+1, 4, 2K+1).
+    wheel k at harmonic n (m/N), for each frequency: (nf, 4, 2K+1, 4, 2K+1). Exact
+    (each frequency's own maps, no interpolation).
 
     Wheels of different bogies do not interact (eqs. 31-32: separate rings).
 
@@ -310,17 +350,17 @@ def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarra
         A_ik(n', n) = exp(i 2 pi d p_i) sum_{q, a} W[q, a, s_ik, d] Y_n(q)_a,
         Y_n(q) = R_{j(r)}(w_r) Q(kappa_q),   s_ik = p_i - p_k,
 
-    with W frequency independent (:attr:`HarmonicModel.reversed_maps`, R and Q folded
-    into one product). Per frequency and harmonic n, the run r = n m - q is contiguous,
-    so the whole kernel is 2K+1 products of (nf, 4 n_q) by (4 n_q, n_lags (4K+1)): the
-    wheels enter only through the lag s between them (3 lags for the 4 wheel pairs of a
-    bogie, the same on both bogies).
+    with W frequency independent (:attr:`HarmonicModel.kernel_maps`): per frequency and
+    harmonic one product of (4 n_q) numbers by (2 n_q, n_lags (4K+1)); the wheels enter
+    only through the lag s between them (3 lags for the 4 wheel pairs of a bogie, the
+    same on both bogies).
     """
     w = np.asarray(angular_frequency_rad_s, dtype=float)
-    kernel = np.empty((w.size, 4, 2 * model.harmonics + 1, 4, 2 * model.harmonics + 1), complex)
-    for members, track in _track_sides(model, w, chunk=256):
-        kernel[members] = _kernel(model, track.factors)
-    return kernel
+    big_k = model.harmonics
+    n_h = 2 * big_k + 1
+    maps = _track_rows(model, w, -big_k, n_h, None)
+    factors = maps[..., : model.kernel_maps.shape[-1]].reshape(w.size, -1)
+    return _kernel(model, _assembly(model), factors).reshape(w.size, 4, n_h, 4, n_h)
 
 
 def _bogie_lags(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -339,248 +379,303 @@ def _bogie_lags(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lags), index
 
 
-@dataclass(frozen=True)
-class _Task:
-    """Frequencies whose track side is computed together.
+def _track_rows(model: HarmonicModel, base_w: np.ndarray, n_lo: int, n_count: int, local_maps):
+    """The track maps mu(w0 + N Omega) (module docstring) for the bases ``base_w`` (nb,)
+    (rad/s) and N = n_lo .. n_lo + n_count - 1: (nb, n_count, n_mu) complex.
 
-    ``base_w`` (nb,): base frequencies w0 (rad/s); absolute harmonics ``n_lo`` ..
-    ``n_lo + n_count - 1`` of every base; ``members`` (nf,): indices of the frequencies
-    w = w0 + J Omega, ``member_base`` (nf,) their base, ``turns`` (nf,) their J;
-    ``alone``: one frequency per base (its own, J = 0), in order.
+    ``local_maps`` (blocks, m, 2 n_t): the sleeper and ballast maps of the sample times
+    (:func:`_local_maps`), or None for the kernel and rail maps alone. Each row sums over
+    the Doppler indices r = N m - q, q = q_max .. -q_max, which for consecutive N
+    overlap: the pole factors 1 / (i w_r - lambda) are computed once along the run, in
+    blocks of m indices (block beta of row N is block N - n_lo + beta of the run), and
+    the products summed block by block.
     """
-
-    base_w: np.ndarray
-    n_lo: int
-    n_count: int
-    members: np.ndarray
-    member_base: np.ndarray
-    turns: np.ndarray
-    alone: bool = False
-
-
-@dataclass(frozen=True)
-class _TrackSide:
-    """The track side of some frequencies (nf): everything that depends on the track.
-
-    ``shifted`` (nf, n_r): w_r = w + r Omega / m; ``cell`` (nf, n_r, 4, 2): the reduced
-    cells' receptances there; ``factors`` (nf, 2K+1, n_lags, 4K+1): the kernel factors
-    G[n, s, d] of :func:`moving_point_kernel`.
-    """
-
-    shifted: np.ndarray
-    cell: np.ndarray
-    factors: np.ndarray
-
-
-# Frequencies whose distance is a whole number of passing periods up to this fraction of
-# Omega (rounding of the grid's arithmetic) share one base frequency.
-_SAME_BASE = 1e-10
-# Kernel rows (base, absolute harmonic) computed in one product: ~40 MB of receptances.
-_ROWS_PER_TASK = 2304
-
-
-def _tasks(model: HarmonicModel, w: np.ndarray, chunk: int) -> list[_Task]:
-    """Group the frequencies ``w`` (rad/s) by their base w0 = w mod Omega.
-
-    The frequencies of one base whose turns J lie within 2K + 1 of each other form a
-    cluster: its kernel rows are computed once for every absolute harmonic J + n it
-    needs (never more rows than its members alone would need). A frequency without a
-    partner keeps w as its base (J = 0); those are computed ``chunk`` at a time.
-    """
-    big_k = model.harmonics
-    n_h = 2 * big_k + 1
-    big_omega = 2.0 * np.pi / model.period_s
-    turns = np.floor(w / big_omega).astype(int)
-    base = w - turns * big_omega
-    # sort by base, then by turns; a new cluster where the base changes or J jumps
-    order = np.lexsort((turns, base))
-    new_base = np.diff(base[order], prepend=-np.inf) > _SAME_BASE * big_omega
-    jump = np.diff(turns[order], prepend=0) > n_h
-    clusters = np.split(order, np.flatnonzero(new_base | jump)[1:])
-    alone = np.sort(np.concatenate([c for c in clusters if c.size == 1] or [np.empty(0, int)]))
-    tasks = [
-        _Task(w[part], -big_k, n_h, part, np.arange(part.size), np.zeros(part.size, int), True)
-        for part in (alone[i : i + chunk] for i in range(0, alone.size, chunk))
-    ]
-    shared = sorted((c for c in clusters if c.size > 1), key=lambda c: turns[c[0]])
-
-    def rows(group: list[np.ndarray]) -> int:
-        index = np.concatenate(group)
-        return len(group) * (turns[index].max() - turns[index].min() + n_h)
-
-    pending: list[np.ndarray] = []
-    for cluster in shared:
-        trial = [*pending, cluster]
-        # clusters of similar turns share one run (padding at most 10 %)
-        alone_rows = sum(rows([c]) for c in trial)
-        if pending and (rows(trial) > _ROWS_PER_TASK or rows(trial) > 1.1 * alone_rows):
-            tasks.append(_shared_task(pending, base, turns, big_k))
-            trial = [cluster]
-        pending = trial
-    if pending:
-        tasks.append(_shared_task(pending, base, turns, big_k))
-    return tasks
-
-
-def _shared_task(clusters: list[np.ndarray], base, turns, big_k: int) -> _Task:
-    index = np.concatenate(clusters)
-    low, high = turns[index].min(), turns[index].max()
-    return _Task(
-        base_w=np.array([base[c[0]] for c in clusters]),
-        n_lo=int(low) - big_k,
-        n_count=int(high - low) + 2 * big_k + 1,
-        members=index,
-        member_base=np.repeat(np.arange(len(clusters)), [c.size for c in clusters]),
-        turns=turns[index],
-    )
-
-
-def _track_sides(model: HarmonicModel, w: np.ndarray, chunk: int):
-    """Yield (indices into ``w``, :class:`_TrackSide`) for at most ``chunk`` frequencies
-    at a time, every frequency once."""
-    m, big_k = model.m, model.harmonics
-    n_h = 2 * big_k + 1
-    n_q = model.shape.shape[0]
-    q_max = (n_q - 1) // 2
+    m, blocks = model.m, model.shape_blocks.shape[0]
+    nb, n_run = base_w.size, n_count + blocks - 1
+    n_rows = n_count * nb
     step = 2.0 * np.pi / (model.period_s * m)  # Omega / m
-    for task in _tasks(model, w, chunk):
-        # the run of Doppler indices every absolute harmonic of the task needs
-        r_run = task.n_lo * m - q_max + np.arange((task.n_count - 1) * m + n_q)
-        cell = _cell_receptance(model, task.base_w, r_run)
-        factors = _kernel_factors(model, cell, task.n_count)
-        if task.alone:  # one frequency per base, at J = 0: the run is its own
-            yield task.members, _TrackSide(task.base_w[:, None] + r_run * step, cell, factors)
-            continue
-        for i in range(0, task.members.size, chunk):
-            part = slice(i, i + chunk)
-            base = task.member_base[part]
-            first = task.turns[part] - task.n_lo - big_k  # absolute harmonic J - K
-            run = first[:, None] * m + np.arange(model.r.size)
-            yield (
-                task.members[part],
-                _TrackSide(
-                    shifted=task.base_w[base, None] + r_run[run] * step,
-                    cell=cell[base[:, None], run],
-                    factors=factors[base[:, None], first[:, None] + np.arange(n_h)],
-                ),
-            )
+    first = n_lo * m - model.q_max  # r of the run's first entry
+    # x[i, t, b]: shifted frequency of run entry t m + i of base b; its propagation
+    # constant j = (-r) mod m = (q_max - i) mod m depends on i alone
+    i = np.arange(m)[:, None, None]
+    x = base_w[None, None, :] + (first + i + m * np.arange(n_run)[None, :, None]) * step
+    poles = model.poles[np.mod(model.q_max - np.arange(m), m)][:, None, None, :]
+    gap = x[..., None] - poles.imag  # 1 / (i x - lambda), in real arithmetic
+    scale = 1.0 / (poles.real**2 + gap**2)
+    factors = np.empty(gap.shape, dtype=complex)  # (m, n_run, nb, 8)
+    np.multiply(-poles.real, scale, out=factors.real)
+    np.multiply(-gap, scale, out=factors.imag)
+    squared = x**2
+    kernel = np.zeros((n_rows, model.kernel_maps.shape[-1]), dtype=complex)
+    acc = np.zeros((n_rows, model.acc_maps.shape[-1]), dtype=complex)
+    local = None if local_maps is None else np.zeros((n_rows * 2, local_maps.shape[-1]), complex)
+    for beta in range(blocks):
+        run = factors[:, beta : beta + n_count].reshape(m, n_rows, 8)
+        folded = np.matmul(run, model.folded_residues[beta])  # R Q, (m, n_rows, 4)
+        kernel += (
+            folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ model.kernel_maps[beta]
+        )
+        # w_r² R Q: the accelerations of the rail and of the sleeper and ballast
+        folded *= squared[:, beta : beta + n_count].reshape(m, n_rows, 1)
+        acc += folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ model.acc_maps[beta]
+        if local is not None:
+            below = folded[:, :, 2:].transpose(1, 2, 0).reshape(n_rows * 2, m)
+            local += below @ local_maps[beta]
+    parts = [kernel, acc] if local is None else [kernel, acc, local.reshape(n_rows, -1)]
+    maps = np.concatenate(parts, axis=1).reshape(n_count, nb, -1)
+    return maps.transpose(1, 0, 2)
 
 
-def _cell_receptance(model: HarmonicModel, base_w: np.ndarray, r_run: np.ndarray) -> np.ndarray:
-    """Receptances R_{j(r)}(w0 + r Omega / m) of the reduced cells for the bases ``base_w``
-    (nb,) and the Doppler indices ``r_run`` (n,): (nb, n, 4, 2), from poles and residues.
+def _local_maps(model: HarmonicModel, times: np.ndarray) -> np.ndarray:
+    """Sleeper and ballast maps (blocks, m, 2 n_t): exp(-i kappa_q p_k) exp(-i q Omega
+    t / m) / m for the wheels k of bogie 1 and the sample times, in the run's block
+    order (q = q_max - beta m - i; zero beyond -q_max)."""
+    m, blocks = model.m, model.shape_blocks.shape[0]
+    u = np.arange(blocks * m)
+    q = model.q_max - u
+    kappa = 2.0 * np.pi * q / m
+    big_omega = 2.0 * np.pi / model.period_s
+    wheel = np.exp(-1j * kappa[:, None] * model.positions[list(_BOGIES[0])][None, :])
+    time = np.exp(-1j * np.outer(q * big_omega / m, times))
+    maps = wheel[:, :, None] * time[:, None, :] / m
+    maps[q < -model.q_max] = 0.0
+    return maps.reshape(blocks, m, -1)
 
-    Columns: unit loads on the rail interface (w_a, theta_a); rows: w_a, theta_a,
-    sleeper, ballast (sleeper and ballast respond; they carry no load).
+
+@dataclass(frozen=True)
+class _NodeGrid:
+    """The track maps on the nodes k h (k integer) the frequencies ``w`` need, and how
+    each frequency's harmonics w + n Omega are interpolated from them.
+
+    ``spacing`` h = Omega / per_turn; ``first`` (nf,): the first node k0 of each
+    frequency; ``weights`` (nf, p): Lagrange weights of nodes k0 .. k0 + p - 1 (one
+    weight 1 for a frequency on a node); ``row_of``: sorted node indices and ``rows``
+    their maps (n_nodes, n_mu).
     """
-    j = np.mod(-r_run, model.m)
-    shifted = base_w[:, None] + r_run[None, :] * (2.0 * np.pi / (model.period_s * model.m))
-    factors = 1.0 / (1j * shifted[:, :, None] - model.poles[j][None])  # (nb, n, 8)
-    values = np.matmul(factors.transpose(1, 0, 2), model.residues[j])  # (n, nb, 8)
-    return np.ascontiguousarray(values.transpose(1, 0, 2)).reshape(base_w.size, r_run.size, 4, 2)
+
+    spacing: float
+    per_turn: int
+    first: np.ndarray
+    weights: np.ndarray
+    nodes: np.ndarray
+    rows: np.ndarray
+
+    def maps(self, members: np.ndarray, harmonics: int):
+        """The interpolated maps mu(w + n Omega) of the frequencies ``members``:
+        (n_members, 2K+1, n_mu)."""
+        n_h = 2 * harmonics + 1
+        n_values = np.arange(-harmonics, harmonics + 1)
+        p = self.weights.shape[1]
+        k = (
+            self.first[members, None, None]
+            + np.arange(p)[None, None, :]
+            + self.per_turn * n_values[None, :, None]
+        )  # (nf, n_h, p)
+        position = np.searchsorted(self.nodes, k.ravel())
+        weight = np.broadcast_to(self.weights[members, None, :], k.shape).ravel()
+        keep = weight != 0.0
+        matrix = scipy.sparse.csr_array(
+            (weight[keep], (np.repeat(np.arange(k.size // p), p)[keep], position[keep])),
+            shape=(members.size * n_h, self.nodes.size),
+        )
+        return (matrix @ self.rows).reshape(members.size, n_h, -1)
 
 
-def _kernel_factors(model: HarmonicModel, cell: np.ndarray, n_count: int) -> np.ndarray:
-    """Kernel factors G[b, N, s, d] (nb, n_count, n_lags, 4K+1) of the absolute harmonics
-    N = n_lo .. n_lo + n_count - 1 from the cell receptances of their run (nb, n, 4, 2).
+# Rows (base, N) of the node grid computed in one product: ~50 MB of receptances.
+_ROWS_PER_TASK = 500
 
-    For harmonic N the run r = N m - q, q = q_max .. -q_max, is contiguous and starts
-    m entries after harmonic N - 1's. Few harmonics of many bases: one product per
-    harmonic over all bases. Many harmonics of few bases: the rows of consecutive
-    harmonics overlap, so the run is cut into blocks of m entries and the product is
-    summed over the blocks each row spans (no copy of overlapping rows).
+
+def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
+    """Plan the nodes the frequencies ``w`` (rad/s) need and compute their maps."""
+    big_k, p = model.harmonics, INTERPOLATION_NODES
+    per_turn = _nodes_per_turn(model)
+    h = 2.0 * np.pi / model.period_s / per_turn
+    x = w / h
+    on_node = np.abs(x - np.rint(x)) <= _ON_NODE
+    first = np.where(on_node, np.rint(x), np.floor(x) - (p // 2 - 1)).astype(np.int64)
+    t = x - first  # position among the nodes first .. first + p - 1, in node spacings
+    weights = np.ones((w.size, p))
+    for a in range(p):
+        for b in range(p):
+            if b != a:
+                weights[:, a] *= (t - b) / (a - b)
+    weights[on_node] = 0.0
+    weights[on_node, 0] = 1.0
+    needed = first[:, None] + np.arange(p)
+    needed = needed[weights != 0.0]
+    nodes = np.unique((needed[:, None] + per_turn * np.arange(-big_k, big_k + 1)).ravel())
+    rows = np.empty((nodes.size, _map_size(model, local_maps)), dtype=complex)
+    base, turn = np.mod(nodes, per_turn), np.floor_divide(nodes, per_turn)
+    bases = np.unique(base)
+    low = np.full(per_turn, np.iinfo(np.int64).max)
+    high = np.full(per_turn, np.iinfo(np.int64).min)
+    np.minimum.at(low, base, turn)
+    np.maximum.at(high, base, turn)
+    # bases of similar turn ranges in one product (bases sorted by their range)
+    bases = bases[np.lexsort((high[bases], low[bases]))]
+    start = 0
+    while start < bases.size:
+        stop = start + 1
+        while stop < bases.size:
+            group = bases[start : stop + 1]
+            span = high[group].max() - low[group].min() + 1
+            if group.size * span > _ROWS_PER_TASK:
+                break
+            stop += 1
+        group = bases[start:stop]
+        n_lo = int(low[group].min())
+        n_count = int(high[group].max()) - n_lo + 1
+        maps = _track_rows(model, group * h, n_lo, n_count, local_maps)
+        where = np.flatnonzero(np.isin(base, group))
+        slot = np.searchsorted(group, base[where], sorter=np.argsort(group))
+        order = np.argsort(group)
+        rows[where] = maps[order[slot], turn[where] - n_lo]
+        start = stop
+    return _NodeGrid(h, per_turn, first, weights, nodes, rows)
+
+
+def _nodes_per_turn(model: HarmonicModel) -> int | None:
+    """Nodes per passing period Omega: the smallest multiple of
+    :data:`ridepsd.grids.WAVENUMBER_POINTS_PER_BAY` that spaces them at most
+    ``node_spacing_rad_s``; None when that takes more than :data:`_MAX_NODES_PER_TURN`
+    (a track with (nearly) undamped cell modes: computed frequency by frequency)."""
+    big_omega = 2.0 * np.pi / model.period_s
+    turns = big_omega / (WAVENUMBER_POINTS_PER_BAY * max(model.node_spacing_rad_s, 1e-300))
+    if turns * WAVENUMBER_POINTS_PER_BAY > _MAX_NODES_PER_TURN:
+        return None
+    return WAVENUMBER_POINTS_PER_BAY * int(np.ceil(turns))
+
+
+def _map_size(model: HarmonicModel, local_maps) -> int:
+    size = model.kernel_maps.shape[-1] + model.acc_maps.shape[-1]
+    return size if local_maps is None else size + 2 * local_maps.shape[-1]
+
+
+@dataclass(frozen=True)
+class _Assembly:
+    """Where the kernel factors go in the contact system (size = 4 (2K+1)).
+
+    ``kernel_index``, ``kernel_phase`` (size²,): system[(i, n'), (k, n)] =
+    phase_i(n', n) G[n, s_ik, n' - n] for wheels of one bogie (index ``zero``, an
+    appended 0, for wheels of different bogies); ``vehicle_index`` (2K+1, 4, 4): the
+    places of H_w(w + n Omega)[i, k]; ``acc_index``, ``acc_phase`` (2K+1, 2 (2K+1)): the
+    rail acceleration under wheel 1 at n' per force (k, n) of the wheels of bogie 1.
     """
-    nb, n_run = cell.shape[:2]
-    m, maps = model.m, model.reversed_maps
-    n_q = model.shape.shape[0]
-    out = np.empty((nb, n_count, maps.shape[1]), dtype=complex)
-    if n_count <= nb:
-        rail = np.ascontiguousarray(cell[:, :, :2, :]).reshape(nb, 4 * n_run)
-        for t in range(n_count):
-            out[:, t] = rail[:, 4 * t * m : 4 * (t * m + n_q)] @ maps
-        return out.reshape(nb, n_count, model.lags.size, -1)
-    blocks, rest = divmod(n_q, m)
-    rail = np.zeros((nb, n_count + blocks, 4 * m), dtype=complex)
-    rail.reshape(nb, -1, 4)[:, :n_run] = cell[:, :, :2, :].reshape(nb, n_run, 4)
-    out[:] = rail[:, :n_count] @ maps[: 4 * m]
-    for beta in range(1, blocks):
-        out += rail[:, beta : beta + n_count] @ maps[4 * beta * m : 4 * (beta + 1) * m]
-    if rest:
-        out += rail[:, blocks : blocks + n_count, : 4 * rest] @ maps[4 * blocks * m :]
-    return out.reshape(nb, n_count, model.lags.size, -1)
+
+    kernel_index: np.ndarray
+    kernel_phase: np.ndarray
+    vehicle_index: np.ndarray
+    acc_index: np.ndarray
+    acc_phase: np.ndarray
 
 
-def _kernel(model: HarmonicModel, factors: np.ndarray) -> np.ndarray:
-    """The kernel A (nf, 4, 2K+1, 4, 2K+1) from its factors G (nf, 2K+1, n_lags, 4K+1)."""
-    nf, n_h = factors.shape[:2]
+def _assembly(model: HarmonicModel) -> _Assembly:
     big_k = model.harmonics
-    # G[f, n, s, d] -> [f, n', n] with d = n' - n
-    n_index = np.arange(n_h)
-    d_index = n_index[:, None] - n_index[None, :] + 2 * big_k  # (n', n)
+    n_h, n_d, n_lags = 2 * big_k + 1, 4 * big_k + 1, model.lags.size
+    d_index = _d_index(n_h)  # (n', n)
+    n_index = np.broadcast_to(np.arange(n_h)[None, :], (n_h, n_h))
     d_values = np.arange(-2 * big_k, 2 * big_k + 1)
-    wheel_phase = np.exp(2j * np.pi * np.outer(model.positions, d_values))[:, d_index]
-    kernel = np.zeros((nf, 4, n_h, 4, n_h), dtype=complex)
+    phase = np.exp(2j * np.pi * np.outer(model.positions, d_values))[:, d_index]  # (4, n', n)
+    zero = n_h * n_lags * n_d
+    index = np.full((4, n_h, 4, n_h), zero)
+    weight = np.zeros((4, n_h, 4, n_h), dtype=complex)
     for bogie in _BOGIES:
         for i in bogie:
             for k in bogie:
-                block = factors[:, n_index[None, :], model.lag_index[i, k], d_index]
-                kernel[:, i, :, k, :] = wheel_phase[i] * block
-    return kernel
+                index[i, :, k, :] = (n_index * n_lags + model.lag_index[i, k]) * n_d + d_index
+                weight[i, :, k, :] = phase[i]
+    size = 4 * n_h
+    h = np.arange(n_h)[:, None, None]
+    wheels = np.arange(4)
+    vehicle = (wheels[None, :, None] * n_h + h) * size + wheels[None, None, :] * n_h + h
+    first = _BOGIES[0]
+    acc_index = np.stack([(n_index * 2 + slot) * n_d + d_index for slot in range(len(first))], 1)
+    acc_phase = np.broadcast_to(phase[first[0]][:, None, :], acc_index.shape)
+    return _Assembly(
+        kernel_index=index.ravel(),
+        kernel_phase=weight.ravel(),
+        vehicle_index=vehicle,
+        acc_index=acc_index.reshape(n_h, -1),
+        acc_phase=acc_phase.reshape(n_h, -1),
+    )
 
 
-def _responses(model, w, track: _TrackSide, channels, n_samples):
-    k_h = model.contact_stiffness_n_per_m
-    n_h = 2 * model.harmonics + 1
-    nf = w.size
-    big_omega = 2.0 * np.pi / model.period_s
-    w_harmonic = w[:, None] + np.arange(-model.harmonics, model.harmonics + 1) * big_omega
-    kernel = _kernel(model, track.factors)
+def _kernel(model: HarmonicModel, assembly: _Assembly, factors: np.ndarray) -> np.ndarray:
+    """The kernel A (nf, 4 (2K+1), 4 (2K+1)) from its factors G (nf, n_G), rows and
+    columns (wheel, harmonic)."""
+    nf = factors.shape[0]
+    size = 4 * (2 * model.harmonics + 1)
+    padded = np.concatenate([factors, np.zeros((nf, 1))], axis=1)
+    kernel = padded[:, assembly.kernel_index] * assembly.kernel_phase
+    return kernel.reshape(nf, size, size)
 
-    # vehicle response to the wheel forces at w + n Omega (eq. 26); a direct solve (a
-    # partial-fraction sum would lose the body's tiny high-frequency response)
+
+def _d_index(n_h: int) -> np.ndarray:
+    """Index of d = n' - n into d = -(n_h - 1) .. n_h - 1, (n', n)."""
+    n_index = np.arange(n_h)
+    return n_index[:, None] - n_index[None, :] + n_h - 1
+
+
+def _vehicle_columns(model: HarmonicModel, w_harmonic: np.ndarray, spacing: float | None):
+    """Vehicle displacements per unit wheel force at the frequencies ``w_harmonic``
+    (any shape, rad/s): (..., 10, 4), eq. 26. Frequencies on one node of the grid of
+    ``spacing`` (a whole number of passing periods apart from another frequency's
+    harmonic) are solved once. A direct solve (a partial-fraction sum would lose the
+    body's tiny high-frequency response)."""
+    flat = w_harmonic.ravel()
+    if spacing is None:
+        first, inverse = np.arange(flat.size), np.arange(flat.size)
+    else:
+        x = flat / spacing
+        node = np.rint(x)
+        key = np.where(np.abs(x - node) <= _ON_NODE, node, np.nan)
+        off = np.isnan(key)
+        key[off] = np.max(np.abs(node)) + 1.0 + np.arange(np.count_nonzero(off))
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     unit = np.zeros((10, 4))
     unit[list(WHEEL_DOFS), range(4)] = 1.0
-    dynamic = model.vehicle.dynamic_stiffness(w_harmonic.ravel())
-    wheel_cols = np.linalg.solve(dynamic, np.broadcast_to(unit, (dynamic.shape[0], 10, 4)))
-    wheel_cols = wheel_cols.reshape(nf, n_h, 10, 4)
-    wheel = wheel_cols[:, :, list(WHEEL_DOFS), :]  # H_w, (nf, n_h, 4, 4)
+    dynamic = model.vehicle.dynamic_stiffness(flat[first])
+    columns = np.linalg.solve(dynamic, np.broadcast_to(unit, (first.size, 10, 4)))
+    return columns, inverse.reshape(w_harmonic.shape)
 
+
+def _responses(model, assembly, w, maps, wheel_cols, channels, times):
+    """Pseudo-responses (n_t, n_channels, nf) of the frequencies ``w`` from their track
+    maps mu(w + n Omega) (nf, 2K+1, n_mu) and vehicle columns (nf, 2K+1, 10, 4)."""
+    k_h = model.contact_stiffness_n_per_m
+    big_k = model.harmonics
+    n_h = 2 * big_k + 1
+    nf = w.size
+    n_d = 4 * big_k + 1
+    n_kernel = model.lags.size * n_d
+    big_omega = 2.0 * np.pi / model.period_s
+    w_harmonic = w[:, None] + np.arange(-big_k, big_k + 1) * big_omega
+
+    # the contact system (eq. 30): kernel + I / k_h + H_w(w + n Omega) on the harmonics
     size = 4 * n_h
-    system = kernel.reshape(nf, size, size)
-    system += np.eye(size) / k_h
-    for h in range(n_h):
-        index = np.arange(4) * n_h + h
-        system[np.ix_(range(nf), index, index)] += wheel[:, h]
+    system = _kernel(model, assembly, maps[:, :, :n_kernel].reshape(nf, -1))
+    system.reshape(nf, -1)[:, :: size + 1] += 1.0 / k_h
+    wheel = wheel_cols[:, :, list(WHEEL_DOFS), :]  # H_w, (nf, n_h, 4, 4)
+    system.reshape(nf, -1)[:, assembly.vehicle_index] += wheel
     rhs = np.zeros((nf, 4, n_h), dtype=complex)
-    rhs[:, :, model.harmonics] = np.exp(-1j * np.outer(w, model.wheel_lags_s))
+    rhs[:, :, big_k] = np.exp(-1j * np.outer(w, model.wheel_lags_s))
     forces = np.linalg.solve(system, rhs.reshape(nf, size)[..., None])[..., 0]
     forces = forces.reshape(nf, 4, n_h)  # F_{i,n}
 
-    times = np.arange(n_samples + 1) * model.period_s / n_samples  # 0..T, as in pem
-    harmonic_phase = np.exp(1j * w_harmonic[:, None, :] * times[None, :, None])  # (nf, K, n_h)
-    # exp(i w_r t) = exp(i w t) exp(i r Omega t / m): the second factor is frequency free
-    carrier = np.exp(1j * np.outer(w, times))  # (nf, K)
-    doppler = np.exp(2j * np.pi * np.outer(model.r, times) / (model.m * model.period_s))
-
+    harmonic_phase = np.exp(1j * w_harmonic[:, None, :] * times[None, :, None])  # (nf, n_t, n_h)
     vehicle_acc = -(w_harmonic**2)[:, :, None] * np.einsum("fhdk,fkh->fhd", wheel_cols, forces)
-    # the track under bogie 1 from its wheels' downward forces, per Doppler index:
-    # loads (nf, n_r, 2) on the reduced cells, their rail, sleeper and ballast responses
+    # the track under bogie 1 from its wheels' forces: the rail acceleration under
+    # wheel 1 at harmonic n' (the acceleration kernel of wheel 1 and the bogie's wheels)
     first = list(_BOGIES[0])
-    n_r = model.r.size
-    load = model.load[first].reshape(2 * n_h, n_r * 2)
-    loaded = (forces[:, first, :].reshape(nf, 2 * n_h) @ load).reshape(nf, n_r, 2)
-    acceleration = -(track.shifted**2)[:, :, None] / model.m
-    cell = track.cell
-    response = acceleration * (
-        cell[..., 0] * loaded[:, :, None, 0] + cell[..., 1] * loaded[:, :, None, 1]
-    )
-    # rail under wheel 1, material acceleration at the moving contact (downward force):
-    # harmonic n' observes O_1(n' m - r) = conj(L_1(n' m - r))
-    observe = np.conj(model.load[0]).reshape(n_h, n_r * 2)
-    rail_acc = -(np.ascontiguousarray(response[:, :, :2]).reshape(nf, n_r * 2) @ observe.T)
-    local_acc = -response[:, :, 2:]  # sleeper and ballast of node 0, (nf, n_r, 2)
+    acc = maps[:, :, n_kernel : n_kernel + 2 * n_d].reshape(nf, -1)
+    acc = acc[:, assembly.acc_index] * assembly.acc_phase  # (nf, n', (k, n))
+    rail_acc = np.einsum("fab,fb->fa", acc, forces[:, first].reshape(nf, -1))
+    # the sleeper and ballast of wheel 1's bay at the sample times
+    if maps.shape[-1] > n_kernel + 2 * n_d:
+        local = maps[..., n_kernel + 2 * n_d :].reshape(nf, n_h, 2, 2, times.size)
+        local = np.einsum("fkn,ftn,fnckt->fct", forces[:, first], harmonic_phase, local)
 
-    out = np.empty((n_samples + 1, len(channels), nf), dtype=complex)
+    out = np.empty((times.size, len(channels), nf), dtype=complex)
     for row, name in enumerate(channels):
         spec = channel(name)
         if spec.kind == "vehicle":
@@ -591,7 +686,6 @@ def _responses(model, w, track: _TrackSide, channels, n_samples):
         elif spec.kind == "rail":
             values = np.einsum("fh,fkh->fk", rail_acc, harmonic_phase)
         else:
-            c = 0 if spec.kind == "sleeper" else 1
-            values = carrier * (local_acc[:, :, c] @ doppler)
+            values = local[:, 0 if spec.kind == "sleeper" else 1]
         out[:, row, :] = values.T
     return out
