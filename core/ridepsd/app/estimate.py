@@ -15,22 +15,25 @@ import argparse
 import dataclasses
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ridepsd.estimation.models import fixed_gains, moving_gains
-from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
 from ridepsd.estimation.records import read_csv, write_csv
-from ridepsd.estimation.roughness import Calibration, EstimatorOptions, calibrate
-from ridepsd.estimation.route import estimate_sections
-from ridepsd.estimation.spectra import SectionOptions, section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, Truth, synthesize_route
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.model.params import load_parameters, monitor_parameters
 from ridepsd.online.cache import cache_key
 from ridepsd.progress import ProgressBar
 
+if TYPE_CHECKING:
+    from ridepsd.estimation.roughness import Calibration
+
 __all__ = ["add_commands", "run_estimate", "run_synthesize"]
+
+# The estimator, the spectra and the physics tier are imported when their command runs:
+# they bring scipy.signal and scipy.stats (~0.5 s), which every other command would pay.
 
 # the default synthetic route: 4 speeds x 10 sections of 200 m, the roughness stepping
 # through classes 6..2 and values between them (A_v multiples of fra4's 0.5376)
@@ -136,6 +139,8 @@ def run_synthesize(args: argparse.Namespace) -> int:
     vehicle = params.replace(vehicle__secondary_damping_ns_per_m=damping)
     noise = {c: p for c, p in _noise(args.noise).items() if c in channels}
     if args.tier == "physics":
+        from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
+
         with ProgressBar(1000, "simulate", "permille") as bar:
             record, truth = simulate_measured_route(
                 params,
@@ -184,6 +189,8 @@ def _parameter_key(params, model: str) -> str:
 
 
 def _load_calibration(path, params, model: str) -> Calibration:
+    from ridepsd.estimation.roughness import Calibration
+
     document = json.loads(Path(path).read_text())
     if document.get("parameter_key") != _parameter_key(params, model):
         raise ValueError(f"{path} was fitted for another parameter set or model; calibrate again")
@@ -194,6 +201,10 @@ def _load_calibration(path, params, model: str) -> Calibration:
 
 
 def run_estimate(args: argparse.Namespace) -> int:
+    from ridepsd.estimation.roughness import EstimatorOptions, calibrate
+    from ridepsd.estimation.route import estimate_sections
+    from ridepsd.estimation.spectra import SectionOptions, section_spectra
+
     params = _params(args.params)
     gains = _gains(args.model, params)
     options = EstimatorOptions(spectrum=args.spectrum, noise_psd=_noise(args.noise))

@@ -98,6 +98,10 @@ INTERPOLATION_NODES = 8
 _SPACING_PER_DECAY = 3.0
 # a frequency within this fraction of a node spacing of a node is taken on the node
 _ON_NODE = 1e-6
+# vehicle solves per batch (a batch's matrices stay in cache)
+_VEHICLE_CHUNK = 1024
+# the node products in single precision: 6e-8 relative, below the interpolation's 1e-6
+_NODE_DTYPE = np.complex64
 # more nodes per passing period than this: every frequency's maps computed exactly
 _MAX_NODES_PER_TURN = 1536
 
@@ -379,12 +383,21 @@ def _bogie_lags(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lags), index
 
 
-def _track_rows(model: HarmonicModel, base_w: np.ndarray, n_lo: int, n_count: int, local_maps):
+def _track_rows(
+    model: HarmonicModel,
+    base_w: np.ndarray,
+    n_lo: int,
+    n_count: int,
+    local_maps,
+    dtype=np.complex128,
+):
     """The track maps mu(w0 + N Omega) (module docstring) for the bases ``base_w`` (nb,)
     (rad/s) and N = n_lo .. n_lo + n_count - 1: (nb, n_count, n_mu) complex.
 
     ``local_maps`` (blocks, m, 2 n_t): the sleeper and ballast maps of the sample times
-    (:func:`_local_maps`), or None for the kernel and rail maps alone. Each row sums over
+    (:func:`_local_maps`), or None for the kernel and rail maps alone; ``dtype`` of the
+    products (the shifted frequencies and their distances to the poles are formed in
+    double precision). Each row sums over
     the Doppler indices r = N m - q, q = q_max .. -q_max, which for consecutive N
     overlap: the pole factors 1 / (i w_r - lambda) are computed once along the run, in
     blocks of m indices (block beta of row N is block N - n_lo + beta of the run), and
@@ -401,27 +414,32 @@ def _track_rows(model: HarmonicModel, base_w: np.ndarray, n_lo: int, n_count: in
     x = base_w[None, None, :] + (first + i + m * np.arange(n_run)[None, :, None]) * step
     poles = model.poles[np.mod(model.q_max - np.arange(m), m)][:, None, None, :]
     gap = x[..., None] - poles.imag  # 1 / (i x - lambda), in real arithmetic
-    scale = 1.0 / (poles.real**2 + gap**2)
-    factors = np.empty(gap.shape, dtype=complex)  # (m, n_run, nb, 8)
-    np.multiply(-poles.real, scale, out=factors.real)
-    np.multiply(-gap, scale, out=factors.imag)
-    squared = x**2
-    kernel = np.zeros((n_rows, model.kernel_maps.shape[-1]), dtype=complex)
-    acc = np.zeros((n_rows, model.acc_maps.shape[-1]), dtype=complex)
-    local = None if local_maps is None else np.zeros((n_rows * 2, local_maps.shape[-1]), complex)
+    real = np.finfo(dtype).dtype
+    scale = (1.0 / (poles.real**2 + gap**2)).astype(real)
+    factors = np.empty(gap.shape, dtype=dtype)  # (m, n_run, nb, 8)
+    np.multiply(-poles.real.astype(real), scale, out=factors.real)
+    np.multiply(-gap.astype(real), scale, out=factors.imag)
+    squared = (x**2).astype(real)
+    residues, kernel_maps, acc_maps = (
+        a.astype(dtype, copy=False)
+        for a in (model.folded_residues, model.kernel_maps, model.acc_maps)
+    )
+    kernel = np.zeros((n_rows, kernel_maps.shape[-1]), dtype=dtype)
+    acc = np.zeros((n_rows, acc_maps.shape[-1]), dtype=dtype)
+    if local_maps is not None:
+        local_maps = local_maps.astype(dtype, copy=False)
+        local = np.zeros((n_rows * 2, local_maps.shape[-1]), dtype=dtype)
     for beta in range(blocks):
         run = factors[:, beta : beta + n_count].reshape(m, n_rows, 8)
-        folded = np.matmul(run, model.folded_residues[beta])  # R Q, (m, n_rows, 4)
-        kernel += (
-            folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ model.kernel_maps[beta]
-        )
+        folded = np.matmul(run, residues[beta])  # R Q, (m, n_rows, 4)
+        kernel += folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ kernel_maps[beta]
         # w_r² R Q: the accelerations of the rail and of the sleeper and ballast
         folded *= squared[:, beta : beta + n_count].reshape(m, n_rows, 1)
-        acc += folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ model.acc_maps[beta]
-        if local is not None:
+        acc += folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ acc_maps[beta]
+        if local_maps is not None:
             below = folded[:, :, 2:].transpose(1, 2, 0).reshape(n_rows * 2, m)
             local += below @ local_maps[beta]
-    parts = [kernel, acc] if local is None else [kernel, acc, local.reshape(n_rows, -1)]
+    parts = [kernel, acc] if local_maps is None else [kernel, acc, local.reshape(n_rows, -1)]
     maps = np.concatenate(parts, axis=1).reshape(n_count, nb, -1)
     return maps.transpose(1, 0, 2)
 
@@ -473,6 +491,7 @@ class _NodeGrid:
         )  # (nf, n_h, p)
         position = np.searchsorted(self.nodes, k.ravel())
         weight = np.broadcast_to(self.weights[members, None, :], k.shape).ravel()
+        weight = weight.astype(self.rows.real.dtype)  # the product in the rows' precision
         keep = weight != 0.0
         matrix = scipy.sparse.csr_array(
             (weight[keep], (np.repeat(np.arange(k.size // p), p)[keep], position[keep])),
@@ -504,7 +523,7 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
     needed = first[:, None] + np.arange(p)
     needed = needed[weights != 0.0]
     nodes = np.unique((needed[:, None] + per_turn * np.arange(-big_k, big_k + 1)).ravel())
-    rows = np.empty((nodes.size, _map_size(model, local_maps)), dtype=complex)
+    rows = np.empty((nodes.size, _map_size(model, local_maps)), dtype=_NODE_DTYPE)
     base, turn = np.mod(nodes, per_turn), np.floor_divide(nodes, per_turn)
     bases = np.unique(base)
     low = np.full(per_turn, np.iinfo(np.int64).max)
@@ -525,7 +544,7 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
         group = bases[start:stop]
         n_lo = int(low[group].min())
         n_count = int(high[group].max()) - n_lo + 1
-        maps = _track_rows(model, group * h, n_lo, n_count, local_maps)
+        maps = _track_rows(model, group * h, n_lo, n_count, local_maps, _NODE_DTYPE)
         where = np.flatnonzero(np.isin(base, group))
         slot = np.searchsorted(group, base[where], sorter=np.argsort(group))
         order = np.argsort(group)
@@ -634,8 +653,11 @@ def _vehicle_columns(model: HarmonicModel, w_harmonic: np.ndarray, spacing: floa
         _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     unit = np.zeros((10, 4))
     unit[list(WHEEL_DOFS), range(4)] = 1.0
-    dynamic = model.vehicle.dynamic_stiffness(flat[first])
-    columns = np.linalg.solve(dynamic, np.broadcast_to(unit, (first.size, 10, 4)))
+    columns = np.empty((first.size, 10, 4), dtype=complex)
+    for start in range(0, first.size, _VEHICLE_CHUNK):
+        part = slice(start, start + _VEHICLE_CHUNK)
+        dynamic = model.vehicle.dynamic_stiffness(flat[first[part]])
+        columns[part] = np.linalg.solve(dynamic, np.broadcast_to(unit, (dynamic.shape[0], 10, 4)))
     return columns, inverse.reshape(w_harmonic.shape)
 
 
