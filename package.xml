@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>ridepsd</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Predicted random vibration (PSDs, standard deviations) of a railway vehicle at its current speed on its current track class.</description>
   <maintainer email="maintainers@users.noreply.ridepsd.example">ridepsd maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -25,6 +25,14 @@ def params():
 
 
 @pytest.fixture(scope="session")
+def monitor():
+    """The monitor's parameter set: the paper's with a damped rail."""
+    from ridepsd.model.params import monitor_parameters
+
+    return monitor_parameters()
+
+
+@pytest.fixture(scope="session")
 def wide_predictor(params, tmp_path_factory):
     """The default grid's 20-400 km/h range in 20 km/h steps, on a light frequency grid
     (fast to compute; the node logic only needs the range covered)."""

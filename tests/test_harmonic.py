@@ -211,25 +211,68 @@ def test_the_kernel_a_whole_passing_period_higher_is_the_kernel_with_harmonics_r
         assert np.abs(difference).max() < 1e-12 * np.abs(low).max(), turns
 
 
-def test_frequencies_sharing_a_track_side_get_the_responses_each_gets_alone(params):
-    # a grid with frequencies whole passing periods apart (some within 2K + 1 of each
-    # other, some far apart) and frequencies without partners; computed together the
-    # shared ones reuse one base's receptances and kernel rows
-    speed = 160 / 3.6
-    model = harmonic_model(params, speed)
+def _grid_with_every_kind_of_frequency(params, speed):
+    """Dense (the P2 band's 0.05 Hz steps), sparse (log points), on a node (multiples of
+    the wavenumber step) and frequencies whole passing periods apart."""
     passing_hz = speed / params.track.sleeper_spacing_m
-    f = np.sort(
+    return np.unique(
         np.concatenate(
             [
+                np.arange(55.0, 57.0, 0.05),
+                np.geomspace(0.7, 1900.0, 40),
+                passing_hz / 24 * np.array([7, 101, 2400]),
                 37.3 + passing_hz * np.array([0, 1, 2, 5, 30]),
-                211.0 + passing_hz * np.array([0, 3]),
-                [3.1, 55.5, 1200.7],
             ]
         )
     )
+
+
+@pytest.mark.parametrize("speed_kmh", (30.0, 250.0))
+def test_interpolated_track_maps_give_each_frequencys_own_responses_within_1e_3(
+    monitor, speed_kmh
+):
+    speed = speed_kmh / 3.6
+    model = harmonic_model(monitor, speed)
+    f = _grid_with_every_kind_of_frequency(monitor, speed)
+    interpolated = harmonic_pseudo_responses(model, f)
+    exact = harmonic_pseudo_responses(model, f, interpolate=False)
+    # 8 nodes spaced a third of the least damped cell pole's decay rate: the error of
+    # interpolating that pole is at most 1.3e-3 of its size (|omega(x) / omega(z)|), and
+    # every other pole's less; judged against each channel's largest response
+    scale = np.abs(exact).max(axis=(0, 2), keepdims=True)
+    assert np.all(np.abs(interpolated - exact) <= 1e-3 * scale)
+
+
+def test_a_frequency_on_a_node_gets_its_own_responses_to_single_precision(monitor):
+    speed = 160 / 3.6
+    model = harmonic_model(monitor, speed)
+    passing_hz = speed / monitor.track.sleeper_spacing_m
+    f = passing_hz / 24 * np.array([7.0, 101.0, 2400.0])  # wavenumber points: on nodes
+    interpolated = harmonic_pseudo_responses(model, f)
+    exact = harmonic_pseudo_responses(model, f, interpolate=False)
+    # no interpolation, only the nodes' single-precision products (6e-8 each, summed
+    # over 321 wavenumbers)
+    scale = np.abs(exact).max(axis=(0, 2), keepdims=True)
+    assert np.all(np.abs(interpolated - exact) <= 1e-5 * scale)
+
+
+def test_a_frequencys_responses_do_not_depend_on_the_others_computed_with_it(monitor):
+    speed = 160 / 3.6
+    model = harmonic_model(monitor, speed)
+    f = _grid_with_every_kind_of_frequency(monitor, speed)
     together = harmonic_pseudo_responses(model, f)
-    for i, fi in enumerate(f):
-        alone = harmonic_pseudo_responses(model, np.array([fi]))[..., 0]
-        # the base frequency w - J Omega differs from w by rounding (1e-13 relative)
+    for i in (0, 17, 45, f.size - 1):
+        alone = harmonic_pseudo_responses(model, f[i : i + 1])[..., 0]
+        # the same nodes and weights; the node products grouped differently round
+        # differently in single precision
         scale = np.abs(alone).max(axis=0, keepdims=True)
-        assert np.all(np.abs(together[..., i] - alone) <= 1e-9 * scale), fi
+        assert np.all(np.abs(together[..., i] - alone) <= 1e-5 * scale), f[i]
+
+
+def test_an_undamped_track_is_computed_frequency_by_frequency(params):
+    # the paper's rail has no damping: cell poles on the axis, nothing to interpolate
+    assert params.track.rail_undamped
+    model = harmonic_model(params, 100 / 3.6)
+    f = np.array([3.0, 55.0, 611.0])
+    default = harmonic_pseudo_responses(model, f)
+    assert np.array_equal(default, harmonic_pseudo_responses(model, f, interpolate=False))

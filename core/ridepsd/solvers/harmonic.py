@@ -50,14 +50,31 @@ O_1), the sleeper and ballast of wheel 1's bay (node 0 for 0 <= t < T, the PEM
 convention) with the sleeper and ballast rows of the reduced cell's receptance, at
 frequencies w_r.
 
-**Shared track side.** Everything above that depends on the track (the receptances
-R_j(w_r) and the kernel) depends on w only through the shifted frequencies
-w + r Omega / m, and A(n', n) at w + J Omega is A(n' + J, n + J) at w (put r' = r + J m).
-So frequencies a whole number J of passing periods apart (the grid's wavenumber points,
-spaced Omega / 24) share one base frequency w0 = w - J Omega: its receptances are computed
-once along the run of Doppler indices the absolute harmonics J + n need, and its kernel
-rows once per absolute harmonic; the vehicle side and the solve stay per frequency. The
-responses are the same as each frequency's own computation to round-off.
+**Track maps.** Everything the track contributes is linear in the receptances along the
+Doppler comb of one absolute frequency W = w + n Omega (r = n m - q, w_r = W - q Omega
+/ m): per W, the kernel factors G[s, d] (:func:`moving_point_kernel`), the same with
+w_r² (the rail acceleration under wheel 1 per force of a bogie-1 wheel) and the sleeper
+and ballast accelerations of wheel 1's bay at the sample times per force of a bogie-1
+wheel. These maps mu(W) are a function of W alone; a frequency w needs mu(w + n Omega),
+n = -K..K.
+
+**Track side on a grid.** mu(W) is analytic with poles i lambda_j,p + r Omega / m, no
+closer to the real axis than the least damped cell pole's decay rate sigma (17 rad/s
+for the monitor's track), so it is interpolated: the maps are computed on the nodes
+W = k h, h = Omega / N_h at most sigma / 3, N_h a multiple of 24 (the predictor's
+wavenumber points, spaced Omega / 24, then fall on nodes and need no interpolation),
+and every w + n Omega takes the Lagrange interpolant through the 8 nodes around it.
+For one pole 1 / (W - z) the relative error is |omega(W) / omega(z)|, omega the node
+polynomial: 1.3e-3 at most with z sigma above W (less for every other pole); the
+predictor's stds move by 1e-6 against each frequency's own maps (docs/performance.md).
+N_h being whole, node k + n N_h is node k a whole passing period higher: the nodes of
+one residue class k mod N_h share one run of pole factors along their Doppler comb,
+computed once and summed block by block. The node products are formed in single
+precision (6e-8, far below the interpolation error). The vehicle side (eq. 26) and
+the contact solve stay per frequency (the vehicle's lightly damped body modes are not
+interpolated); frequencies on nodes share their vehicle solves. A track without
+damping in its cells (the paper's undamped rail: poles on the axis) is computed
+frequency by frequency, as is :func:`moving_point_kernel`.
 """
 
 from __future__ import annotations
@@ -574,13 +591,15 @@ def _map_size(model: HarmonicModel, local_maps) -> int:
 class _Assembly:
     """Where the kernel factors go in the contact system (size = 4 (2K+1)).
 
-    ``kernel_index``, ``kernel_phase`` (size²,): system[(i, n'), (k, n)] =
-    phase_i(n', n) G[n, s_ik, n' - n] for wheels of one bogie (index ``zero``, an
-    appended 0, for wheels of different bogies); ``vehicle_index`` (2K+1, 4, 4): the
-    places of H_w(w + n Omega)[i, k]; ``acc_index``, ``acc_phase`` (2K+1, 2 (2K+1)): the
-    rail acceleration under wheel 1 at n' per force (k, n) of the wheels of bogie 1.
+    ``kernel_place``, ``kernel_index``, ``kernel_phase`` (n_nonzero,): system.flat
+    [place] = phase_i(n', n) G[n, s_ik, n' - n], for the wheels i, k of one bogie
+    (wheels of different bogies do not interact through the track); ``vehicle_index``
+    (2K+1, 4, 4): the places of H_w(w + n Omega)[i, k]; ``acc_index``, ``acc_phase``
+    (2K+1, 2 (2K+1)): the rail acceleration under wheel 1 at n' per force (k, n) of the
+    wheels of bogie 1.
     """
 
+    kernel_place: np.ndarray
     kernel_index: np.ndarray
     kernel_phase: np.ndarray
     vehicle_index: np.ndarray
@@ -595,8 +614,7 @@ def _assembly(model: HarmonicModel) -> _Assembly:
     n_index = np.broadcast_to(np.arange(n_h)[None, :], (n_h, n_h))
     d_values = np.arange(-2 * big_k, 2 * big_k + 1)
     phase = np.exp(2j * np.pi * np.outer(model.positions, d_values))[:, d_index]  # (4, n', n)
-    zero = n_h * n_lags * n_d
-    index = np.full((4, n_h, 4, n_h), zero)
+    index = np.full((4, n_h, 4, n_h), -1)
     weight = np.zeros((4, n_h, 4, n_h), dtype=complex)
     for bogie in _BOGIES:
         for i in bogie:
@@ -610,9 +628,11 @@ def _assembly(model: HarmonicModel) -> _Assembly:
     first = _BOGIES[0]
     acc_index = np.stack([(n_index * 2 + slot) * n_d + d_index for slot in range(len(first))], 1)
     acc_phase = np.broadcast_to(phase[first[0]][:, None, :], acc_index.shape)
+    place = np.flatnonzero(index.ravel() >= 0)
     return _Assembly(
-        kernel_index=index.ravel(),
-        kernel_phase=weight.ravel(),
+        kernel_place=place,
+        kernel_index=index.ravel()[place],
+        kernel_phase=weight.ravel()[place],
         vehicle_index=vehicle,
         acc_index=acc_index.reshape(n_h, -1),
         acc_phase=acc_phase.reshape(n_h, -1),
@@ -624,8 +644,8 @@ def _kernel(model: HarmonicModel, assembly: _Assembly, factors: np.ndarray) -> n
     columns (wheel, harmonic)."""
     nf = factors.shape[0]
     size = 4 * (2 * model.harmonics + 1)
-    padded = np.concatenate([factors, np.zeros((nf, 1))], axis=1)
-    kernel = padded[:, assembly.kernel_index] * assembly.kernel_phase
+    kernel = np.zeros((nf, size * size), dtype=complex)
+    kernel[:, assembly.kernel_place] = factors[:, assembly.kernel_index] * assembly.kernel_phase
     return kernel.reshape(nf, size, size)
 
 
@@ -684,30 +704,39 @@ def _responses(model, assembly, w, maps, wheel_cols, channels, times):
     forces = np.linalg.solve(system, rhs.reshape(nf, size)[..., None])[..., 0]
     forces = forces.reshape(nf, 4, n_h)  # F_{i,n}
 
-    harmonic_phase = np.exp(1j * w_harmonic[:, None, :] * times[None, :, None])  # (nf, n_t, n_h)
-    vehicle_acc = -(w_harmonic**2)[:, :, None] * np.einsum("fhdk,fkh->fhd", wheel_cols, forces)
-    # the track under bogie 1 from its wheels' forces: the rail acceleration under
-    # wheel 1 at harmonic n' (the acceleration kernel of wheel 1 and the bogie's wheels)
-    first = list(_BOGIES[0])
-    acc = maps[:, :, n_kernel : n_kernel + 2 * n_d].reshape(nf, -1)
-    acc = acc[:, assembly.acc_index] * assembly.acc_phase  # (nf, n', (k, n))
-    rail_acc = np.einsum("fab,fb->fa", acc, forces[:, first].reshape(nf, -1))
-    # the sleeper and ballast of wheel 1's bay at the sample times
-    if maps.shape[-1] > n_kernel + 2 * n_d:
-        local = maps[..., n_kernel + 2 * n_d :].reshape(nf, n_h, 2, 2, times.size)
-        local = np.einsum("fkn,ftn,fnckt->fct", forces[:, first], harmonic_phase, local)
-
-    out = np.empty((times.size, len(channels), nf), dtype=complex)
-    for row, name in enumerate(channels):
-        spec = channel(name)
-        if spec.kind == "vehicle":
-            weights = vehicle_channel_weights(name, model.vehicle_parameters)
-            values = np.einsum("fh,fkh->fk", vehicle_acc @ weights, harmonic_phase)
-        elif spec.kind == "contact_force":
-            values = np.einsum("fh,fkh->fk", forces[:, spec.wheel, :], harmonic_phase)
+    # every channel but the sleeper and ballast as harmonics (nf, n_channels, n_h), then
+    # at the sample times in one product
+    harmonics = np.zeros((nf, len(channels), n_h), dtype=complex)
+    kinds = [channel(name) for name in channels]
+    vehicle_rows = [row for row, spec in enumerate(kinds) if spec.kind == "vehicle"]
+    if vehicle_rows:
+        weights = np.stack(
+            [
+                vehicle_channel_weights(channels[row], model.vehicle_parameters)
+                for row in vehicle_rows
+            ]
+        )  # (n_vehicle, 10)
+        response = np.matmul(weights @ wheel_cols, forces.transpose(0, 2, 1)[..., None])[..., 0]
+        harmonics[:, vehicle_rows] = (-(w_harmonic**2)[:, :, None] * response).transpose(0, 2, 1)
+    for row, spec in enumerate(kinds):
+        if spec.kind == "contact_force":
+            harmonics[:, row] = forces[:, spec.wheel]
         elif spec.kind == "rail":
-            values = np.einsum("fh,fkh->fk", rail_acc, harmonic_phase)
-        else:
-            values = local[:, 0 if spec.kind == "sleeper" else 1]
-        out[:, row, :] = values.T
-    return out
+            # the rail acceleration under wheel 1 at harmonic n': the acceleration kernel
+            # of wheel 1 and the wheels of bogie 1
+            acc = maps[:, :, n_kernel : n_kernel + 2 * n_d].reshape(nf, -1)
+            acc = acc[:, assembly.acc_index] * assembly.acc_phase  # (nf, n', (k, n))
+            first = list(_BOGIES[0])
+            harmonics[:, row] = np.matmul(acc, forces[:, first].reshape(nf, -1, 1))[..., 0]
+    harmonic_phase = np.exp(1j * w_harmonic[:, :, None] * times[None, None, :])  # (nf, n_h, n_t)
+    values = np.matmul(harmonics, harmonic_phase)  # (nf, n_channels, n_t)
+    local_rows = [row for row, spec in enumerate(kinds) if spec.kind in ("sleeper", "ballast")]
+    if local_rows:
+        # the sleeper and ballast of wheel 1's bay at the sample times
+        first = list(_BOGIES[0])
+        local = maps[..., n_kernel + 2 * n_d :].reshape(nf, n_h, 2, 2, times.size)
+        phased = forces[:, first].transpose(0, 2, 1)[..., None] * harmonic_phase[:, :, None, :]
+        local = np.einsum("fnkt,fnckt->fct", phased, local)
+        for row in local_rows:
+            values[:, row] = local[:, 0 if kinds[row].kind == "sleeper" else 1]
+    return values.transpose(2, 1, 0)
