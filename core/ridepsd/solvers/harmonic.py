@@ -436,29 +436,30 @@ def _track_rows(
     factors = np.empty(gap.shape, dtype=dtype)  # (m, n_run, nb, 8)
     np.multiply(-poles.real.astype(real), scale, out=factors.real)
     np.multiply(-gap.astype(real), scale, out=factors.imag)
-    squared = (x**2).astype(real)
-    residues, kernel_maps, acc_maps = (
-        a.astype(dtype, copy=False)
-        for a in (model.folded_residues, model.kernel_maps, model.acc_maps)
-    )
-    kernel = np.zeros((n_rows, kernel_maps.shape[-1]), dtype=dtype)
-    acc = np.zeros((n_rows, acc_maps.shape[-1]), dtype=dtype)
+    # w_r², in the rows' layout (t, b, i)
+    squared = np.ascontiguousarray((x**2).astype(real).transpose(1, 2, 0))
+    residues = model.folded_residues.astype(dtype, copy=False)
+    kernel_maps, acc_maps = (
+        a.reshape(blocks, m, 2, -1).transpose(0, 2, 1, 3).reshape(blocks, 2 * m, -1).astype(dtype)
+        for a in (model.kernel_maps, model.acc_maps)
+    )  # rows (a, i)
+    pieces = [np.zeros((n_rows, a.shape[-1]), dtype=dtype) for a in (kernel_maps, acc_maps)]
     if local_maps is not None:
         local_maps = local_maps.astype(dtype, copy=False)
-        local = np.zeros((n_rows * 2, local_maps.shape[-1]), dtype=dtype)
+        pieces += [np.zeros((n_rows, local_maps.shape[-1]), dtype=dtype) for _ in range(2)]
+    kernel, acc, *local = pieces
+    folded = np.empty((n_rows, 4, m), dtype=dtype)  # R Q: rows w_a, theta_a, sleeper, ballast
+    flat = folded.reshape(n_rows, 4 * m)
     for beta in range(blocks):
         run = factors[:, beta : beta + n_count].reshape(m, n_rows, 8)
-        folded = np.matmul(run, residues[beta])  # R Q, (m, n_rows, 4)
-        kernel += folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ kernel_maps[beta]
+        np.matmul(run, residues[beta], out=folded.transpose(2, 0, 1))
+        kernel += flat[:, : 2 * m] @ kernel_maps[beta]
         # w_r² R Q: the accelerations of the rail and of the sleeper and ballast
-        folded *= squared[:, beta : beta + n_count].reshape(m, n_rows, 1)
-        acc += folded[:, :, :2].transpose(1, 0, 2).reshape(n_rows, 2 * m) @ acc_maps[beta]
-        if local_maps is not None:
-            below = folded[:, :, 2:].transpose(1, 2, 0).reshape(n_rows * 2, m)
-            local += below @ local_maps[beta]
-    parts = [kernel, acc] if local_maps is None else [kernel, acc, local.reshape(n_rows, -1)]
-    maps = np.concatenate(parts, axis=1).reshape(n_count, nb, -1)
-    return maps.transpose(1, 0, 2)
+        folded *= squared[beta : beta + n_count].reshape(n_rows, 1, m)
+        acc += flat[:, : 2 * m] @ acc_maps[beta]
+        for c, part in enumerate(local):
+            part += flat[:, (2 + c) * m : (3 + c) * m] @ local_maps[beta]
+    return np.concatenate(pieces, axis=1).reshape(n_count, nb, -1).transpose(1, 0, 2)
 
 
 def _local_maps(model: HarmonicModel, times: np.ndarray) -> np.ndarray:
@@ -540,7 +541,9 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
     needed = first[:, None] + np.arange(p)
     needed = needed[weights != 0.0]
     nodes = np.unique((needed[:, None] + per_turn * np.arange(-big_k, big_k + 1)).ravel())
-    rows = np.empty((nodes.size, _map_size(model, local_maps)), dtype=_NODE_DTYPE)
+    size = model.kernel_maps.shape[-1] + model.acc_maps.shape[-1]
+    size += 0 if local_maps is None else 2 * local_maps.shape[-1]
+    rows = np.empty((nodes.size, size), dtype=_NODE_DTYPE)
     base, turn = np.mod(nodes, per_turn), np.floor_divide(nodes, per_turn)
     bases = np.unique(base)
     low = np.full(per_turn, np.iinfo(np.int64).max)
@@ -580,11 +583,6 @@ def _nodes_per_turn(model: HarmonicModel) -> int | None:
     if turns * WAVENUMBER_POINTS_PER_BAY > _MAX_NODES_PER_TURN:
         return None
     return WAVENUMBER_POINTS_PER_BAY * int(np.ceil(turns))
-
-
-def _map_size(model: HarmonicModel, local_maps) -> int:
-    size = model.kernel_maps.shape[-1] + model.acc_maps.shape[-1]
-    return size if local_maps is None else size + 2 * local_maps.shape[-1]
 
 
 @dataclass(frozen=True)
