@@ -112,9 +112,12 @@ _BOGIES = ((0, 1), (2, 3))
 # Track side on a grid (module docstring): Lagrange interpolation through this many
 # equally spaced nodes, spaced at most the least damped track pole's decay rate / 6
 INTERPOLATION_NODES = 8
-_SPACING_PER_DECAY = 3.0
+_SPACING_PER_DECAY = 2.0
 # a frequency within this fraction of a node spacing of a node is taken on the node
 _ON_NODE = 1e-6
+# the vehicle's columns are interpolated from the nodes above this many times its
+# largest pole (module docstring)
+_VEHICLE_SMOOTH = 4.0
 # vehicle solves per batch (a batch's matrices stay in cache)
 _VEHICLE_CHUNK = 1024
 # the node products in single precision: 6e-8 relative, below the interpolation's 1e-6
@@ -177,7 +180,9 @@ class HarmonicModel:
         response to the load Q on the rail interface).
     node_spacing_rad_s : float
         Largest spacing of the track-map nodes: the least damped cell pole's decay rate
-        / 6 (module docstring, "Track side on a grid").
+        / 3 (module docstring, "Track side on a grid").
+    vehicle_pole_rad_s : float
+        The magnitude of the vehicle's largest pole (eq. 26 without the track).
     vehicle : VehicleMatrices
     vehicle_parameters : VehicleParameters
         (for the channels at a position on the car body)
@@ -200,6 +205,7 @@ class HarmonicModel:
     poles: np.ndarray
     folded_residues: np.ndarray
     node_spacing_rad_s: float
+    vehicle_pole_rad_s: float
     vehicle: object
     vehicle_parameters: object
     contact_stiffness_n_per_m: float
@@ -248,6 +254,7 @@ def harmonic_model(
     j = np.mod(q_max - np.arange(m), m)
     folded_residues = np.einsum("ipab,kib->kipa", residues[j], shape_blocks)
     vehicle = vehicle_matrices(params.vehicle)
+    vehicle_poles, _ = _poles_residues(vehicle.mass, vehicle.damping, vehicle.stiffness, [0])
     return HarmonicModel(
         speed_mps=float(speed_mps),
         period_s=spacing / speed_mps,
@@ -264,6 +271,7 @@ def harmonic_model(
         poles=poles,
         folded_residues=np.ascontiguousarray(folded_residues),
         node_spacing_rad_s=float(np.min(-poles.real)) / _SPACING_PER_DECAY,
+        vehicle_pole_rad_s=float(np.max(np.abs(vehicle_poles))),
         vehicle=vehicle,
         vehicle_parameters=params.vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
@@ -326,17 +334,26 @@ def harmonic_pseudo_responses(
     grid = _node_grid(model, w, local_maps) if interpolate else None
     big_k = model.harmonics
     w_harmonic = w[:, None] + np.arange(-big_k, big_k + 1) * (2.0 * np.pi / model.period_s)
-    vehicle, which = _vehicle_columns(model, w_harmonic, None if grid is None else grid.spacing)
+    # vehicle columns solved where the grid does not interpolate them (all without one)
+    solved = np.ones(w_harmonic.shape, bool) if grid is None else grid.vehicle_solved(w_harmonic)
+    vehicle, which = _vehicle_columns(
+        model, w_harmonic[solved], None if grid is None else grid.spacing
+    )
+    slot = np.full(w_harmonic.shape, -1)
+    slot[solved] = which
     assembly = _assembly(model)
     out = np.empty((times.size, len(channels), f.size), dtype=complex)
     for start in range(0, f.size, chunk):
         members = np.arange(start, min(start + chunk, f.size))
         if grid is None:
             maps = _track_rows(model, w[members], -big_k, 2 * big_k + 1, local_maps)
+            wheel_cols = vehicle[slot[members]]
         else:
-            maps = grid.maps(members, big_k)
+            maps, wheel_cols = grid.maps(members, big_k)
+            here = solved[members]
+            wheel_cols[here] = vehicle[slot[members][here]]
         out[:, :, members] = _responses(
-            model, assembly, w[members], maps, vehicle[which[members]], channels, times
+            model, assembly, w[members], maps, wheel_cols, channels, times
         )
     return out
 
@@ -485,8 +502,9 @@ class _NodeGrid:
 
     ``spacing`` h = Omega / per_turn; ``first`` (nf,): the first node k0 of each
     frequency; ``weights`` (nf, p): Lagrange weights of nodes k0 .. k0 + p - 1 (one
-    weight 1 for a frequency on a node); ``row_of``: sorted node indices and ``rows``
-    their maps (n_nodes, n_mu).
+    weight 1 for a frequency on a node); ``nodes``: sorted node indices, ``rows`` their
+    track maps (n_nodes, n_mu) and ``vehicle`` their vehicle columns (n_nodes, 10, 4),
+    zero below ``vehicle_from_rad_s`` (where they are solved, not interpolated).
     """
 
     spacing: float
@@ -495,10 +513,17 @@ class _NodeGrid:
     weights: np.ndarray
     nodes: np.ndarray
     rows: np.ndarray
+    vehicle: np.ndarray
+    vehicle_from_rad_s: float
+
+    def vehicle_solved(self, w_harmonic: np.ndarray) -> np.ndarray:
+        """Which frequencies w + n Omega get their vehicle columns solved (below
+        ``vehicle_from_rad_s`` in magnitude): boolean, same shape."""
+        return np.abs(w_harmonic) < self.vehicle_from_rad_s
 
     def maps(self, members: np.ndarray, harmonics: int):
-        """The interpolated maps mu(w + n Omega) of the frequencies ``members``:
-        (n_members, 2K+1, n_mu)."""
+        """The interpolated track maps mu(w + n Omega) of the frequencies ``members``
+        (n_members, 2K+1, n_mu) and vehicle columns (n_members, 2K+1, 10, 4)."""
         n_h = 2 * harmonics + 1
         n_values = np.arange(-harmonics, harmonics + 1)
         p = self.weights.shape[1]
@@ -509,13 +534,15 @@ class _NodeGrid:
         )  # (nf, n_h, p)
         position = np.searchsorted(self.nodes, k.ravel())
         weight = np.broadcast_to(self.weights[members, None, :], k.shape).ravel()
-        weight = weight.astype(self.rows.real.dtype)  # the product in the rows' precision
         keep = weight != 0.0
         matrix = scipy.sparse.csr_array(
             (weight[keep], (np.repeat(np.arange(k.size // p), p)[keep], position[keep])),
             shape=(members.size * n_h, self.nodes.size),
         )
-        return (matrix @ self.rows).reshape(members.size, n_h, -1)
+        vehicle = matrix @ self.vehicle.reshape(self.nodes.size, -1)
+        matrix.data = matrix.data.astype(self.rows.real.dtype)  # in the rows' precision
+        maps = matrix @ self.rows
+        return maps.reshape(members.size, n_h, -1), vehicle.reshape(members.size, n_h, 10, 4)
 
 
 # Rows (base, N) of the node grid computed in one product: ~50 MB of receptances.
@@ -570,7 +597,13 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
         order = np.argsort(group)
         rows[where] = maps[order[slot], turn[where] - n_lo]
         start = stop
-    return _NodeGrid(h, per_turn, first, weights, nodes, rows)
+    # the vehicle columns where the vehicle is smooth on the nodes' scale: |W| at least
+    # 4 x its largest pole (and 12 node spacings from its rigid-body poles at 0)
+    vehicle_from = max(_VEHICLE_SMOOTH * model.vehicle_pole_rad_s, 12.0 * h)
+    vehicle = np.zeros((nodes.size, 10, 4), dtype=complex)
+    smooth = np.abs(nodes * h) >= vehicle_from - p * h
+    vehicle[smooth], _ = _vehicle_columns(model, nodes[smooth] * h, None)
+    return _NodeGrid(h, per_turn, first, weights, nodes, rows, vehicle, vehicle_from)
 
 
 def _nodes_per_turn(model: HarmonicModel) -> int | None:
