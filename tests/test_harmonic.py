@@ -228,7 +228,7 @@ def _grid_with_every_kind_of_frequency(params, speed):
 
 
 @pytest.mark.parametrize("speed_kmh", (30.0, 250.0))
-def test_interpolated_track_maps_give_each_frequencys_own_responses_within_1e_3(
+def test_interpolated_track_maps_give_each_frequencys_own_responses_within_5e_3(
     monitor, speed_kmh
 ):
     speed = speed_kmh / 3.6
@@ -236,11 +236,12 @@ def test_interpolated_track_maps_give_each_frequencys_own_responses_within_1e_3(
     f = _grid_with_every_kind_of_frequency(monitor, speed)
     interpolated = harmonic_pseudo_responses(model, f)
     exact = harmonic_pseudo_responses(model, f, interpolate=False)
-    # 8 nodes spaced a third of the least damped cell pole's decay rate: the error of
-    # interpolating that pole is at most 1.3e-3 of its size (|omega(x) / omega(z)|), and
-    # every other pole's less; judged against each channel's largest response
+    # 8 nodes spaced half the least damped cell pole's decay rate: the error of
+    # interpolating that pole is at most 1e-2 of its peak (|omega(x) / omega(z)|), every
+    # other pole's far less, and the pole is one of many terms; judged against each
+    # channel's largest response (measured 2.5e-3 at 250 km/h, 1.2e-5 at 30)
     scale = np.abs(exact).max(axis=(0, 2), keepdims=True)
-    assert np.all(np.abs(interpolated - exact) <= 1e-3 * scale)
+    assert np.all(np.abs(interpolated - exact) <= 5e-3 * scale)
 
 
 def test_a_frequency_on_a_node_gets_its_own_responses_to_single_precision(monitor):

@@ -60,21 +60,27 @@ n = -K..K.
 
 **Track side on a grid.** mu(W) is analytic with poles i lambda_j,p + r Omega / m, no
 closer to the real axis than the least damped cell pole's decay rate sigma (17 rad/s
-for the monitor's track), so it is interpolated: the maps are computed on the nodes
-W = k h, h = Omega / N_h at most sigma / 3, N_h a multiple of 24 (the predictor's
-wavenumber points, spaced Omega / 24, then fall on nodes and need no interpolation),
-and every w + n Omega takes the Lagrange interpolant through the 8 nodes around it.
-For one pole 1 / (W - z) the relative error is |omega(W) / omega(z)|, omega the node
-polynomial: 1.3e-3 at most with z sigma above W (less for every other pole); the
-predictor's stds move by 1e-6 against each frequency's own maps (docs/performance.md).
-N_h being whole, node k + n N_h is node k a whole passing period higher: the nodes of
-one residue class k mod N_h share one run of pole factors along their Doppler comb,
-computed once and summed block by block. The node products are formed in single
-precision (6e-8, far below the interpolation error). The vehicle side (eq. 26) and
-the contact solve stay per frequency (the vehicle's lightly damped body modes are not
-interpolated); frequencies on nodes share their vehicle solves. A track without
-damping in its cells (the paper's undamped rail: poles on the axis) is computed
-frequency by frequency, as is :func:`moving_point_kernel`.
+for the monitor's track, the ballast modes near 64 Hz; every other family decays at
+118 rad/s or more), so it is interpolated: the maps are computed on the nodes W = k h,
+h = Omega / N_h at most sigma / 2, N_h a multiple of 24 (the predictor's wavenumber
+points, spaced Omega / 24, then fall on nodes and need no interpolation), and every
+w + n Omega takes the Lagrange interpolant through the 8 nodes around it. For one pole
+1 / (W - z) the relative error is |omega(W) / omega(z)|, omega the node polynomial:
+at most 1e-2 of that pole's peak with z sigma above W (far less for every other pole);
+measured, 2.5e-3 of a channel's largest pseudo-response at worst and 1e-5 on the
+predictor's stds (docs/performance.md). N_h being whole, node k + n N_h is node k a
+whole passing period higher: the nodes of one residue class k mod N_h share one run of
+pole factors along their Doppler comb, computed once and summed block by block. The
+node products are formed in single precision (6e-8, far below the interpolation error).
+
+**Vehicle side.** The vehicle's receptance (eq. 26) is a function of W too, with poles
+no higher than its bogie modes (|lambda| = 55 rad/s for the monitor's vehicle) and its
+rigid-body poles at 0: where |W| is at least 4 times its largest pole (and 12 node
+spacings), it is interpolated from the same nodes (solved there, the interpolation
+error of a pole that far away is below 1e-8); below, it is solved at each W. The contact
+solve stays per frequency. A track without damping in its cells (the paper's undamped
+rail: poles on the axis) is computed frequency by frequency, as is
+:func:`moving_point_kernel`.
 """
 
 from __future__ import annotations
@@ -110,7 +116,7 @@ DEFAULT_HARMONICS = 4
 _GAUSS_POINTS = 64
 _BOGIES = ((0, 1), (2, 3))
 # Track side on a grid (module docstring): Lagrange interpolation through this many
-# equally spaced nodes, spaced at most the least damped track pole's decay rate / 6
+# equally spaced nodes, spaced at most the least damped track pole's decay rate / 2
 INTERPOLATION_NODES = 8
 _SPACING_PER_DECAY = 2.0
 # a frequency within this fraction of a node spacing of a node is taken on the node
@@ -165,6 +171,8 @@ class HarmonicModel:
     acc_maps : ndarray, (blocks, 2 m, 2 (4K+1)) complex
         The columns of ``kernel_maps`` of the lags from wheel 1 to the wheels of bogie 1
         (the rail acceleration under wheel 1).
+    kernel_rows, acc_rows : ndarray, (2 blocks m, n) complex
+        The same with rows (a, beta, i): all blocks in one product.
     lags : ndarray, (n_lags,)
         The distinct p_i - p_k (cells) of wheels i, k on one bogie.
     lag_index : ndarray of int, (4, 4)
@@ -180,7 +188,7 @@ class HarmonicModel:
         response to the load Q on the rail interface).
     node_spacing_rad_s : float
         Largest spacing of the track-map nodes: the least damped cell pole's decay rate
-        / 3 (module docstring, "Track side on a grid").
+        / 2 (module docstring, "Track side on a grid").
     vehicle_pole_rad_s : float
         The magnitude of the vehicle's largest pole (eq. 26 without the track).
     vehicle : VehicleMatrices
@@ -199,6 +207,8 @@ class HarmonicModel:
     shape_blocks: np.ndarray
     kernel_maps: np.ndarray
     acc_maps: np.ndarray
+    kernel_rows: np.ndarray
+    acc_rows: np.ndarray
     lags: np.ndarray
     lag_index: np.ndarray
     positions: np.ndarray
@@ -265,6 +275,8 @@ def harmonic_model(
         shape_blocks=np.ascontiguousarray(shape_blocks),
         kernel_maps=np.ascontiguousarray(kernel_maps),
         acc_maps=np.ascontiguousarray(acc_maps),
+        kernel_rows=_part_major(kernel_maps, blocks, m),
+        acc_rows=_part_major(acc_maps, blocks, m),
         lags=lags,
         lag_index=lag_index,
         positions=positions,
@@ -276,6 +288,13 @@ def harmonic_model(
         vehicle_parameters=params.vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
         wheel_lags_s=wheels.time_lags_s(speed_mps),
+    )
+
+
+def _part_major(maps: np.ndarray, blocks: int, m: int) -> np.ndarray:
+    """Maps (blocks, 2 m, n) with rows (beta, i, a) -> (2 blocks m, n), rows (a, beta, i)."""
+    return np.ascontiguousarray(
+        maps.reshape(blocks, m, 2, -1).transpose(2, 0, 1, 3).reshape(2 * blocks * m, -1)
     )
 
 
@@ -456,26 +475,22 @@ def _track_rows(
     # w_r², in the rows' layout (t, b, i)
     squared = np.ascontiguousarray((x**2).astype(real).transpose(1, 2, 0))
     residues = model.folded_residues.astype(dtype, copy=False)
-    kernel_maps, acc_maps = (
-        a.reshape(blocks, m, 2, -1).transpose(0, 2, 1, 3).reshape(blocks, 2 * m, -1).astype(dtype)
-        for a in (model.kernel_maps, model.acc_maps)
-    )  # rows (a, i)
-    pieces = [np.zeros((n_rows, a.shape[-1]), dtype=dtype) for a in (kernel_maps, acc_maps)]
-    if local_maps is not None:
-        local_maps = local_maps.astype(dtype, copy=False)
-        pieces += [np.zeros((n_rows, local_maps.shape[-1]), dtype=dtype) for _ in range(2)]
-    kernel, acc, *local = pieces
-    folded = np.empty((n_rows, 4, m), dtype=dtype)  # R Q: rows w_a, theta_a, sleeper, ballast
-    flat = folded.reshape(n_rows, 4 * m)
+    # R Q of every block, rows (part, beta, i) with the parts w_a, theta_a, sleeper,
+    # ballast: the products over all blocks at once
+    folded = np.empty((n_rows, 4, blocks, m), dtype=dtype)
     for beta in range(blocks):
         run = factors[:, beta : beta + n_count].reshape(m, n_rows, 8)
-        np.matmul(run, residues[beta], out=folded.transpose(2, 0, 1))
-        kernel += flat[:, : 2 * m] @ kernel_maps[beta]
-        # w_r² R Q: the accelerations of the rail and of the sleeper and ballast
-        folded *= squared[beta : beta + n_count].reshape(n_rows, 1, m)
-        acc += flat[:, : 2 * m] @ acc_maps[beta]
-        for c, part in enumerate(local):
-            part += flat[:, (2 + c) * m : (3 + c) * m] @ local_maps[beta]
+        np.matmul(run, residues[beta], out=folded[:, :, beta].transpose(2, 0, 1))
+    flat = folded.reshape(n_rows, 4 * blocks * m)
+    rail = 2 * blocks * m
+    pieces = [flat[:, :rail] @ model.kernel_rows.astype(dtype, copy=False)]
+    # w_r² R Q: the accelerations of the rail and of the sleeper and ballast
+    for beta in range(blocks):
+        folded[:, :, beta] *= squared[beta : beta + n_count].reshape(n_rows, 1, m)
+    pieces.append(flat[:, :rail] @ model.acc_rows.astype(dtype, copy=False))
+    if local_maps is not None:
+        local = local_maps.astype(dtype, copy=False).reshape(blocks * m, -1)
+        pieces += [flat[:, (2 + c) * blocks * m : (3 + c) * blocks * m] @ local for c in range(2)]
     return np.concatenate(pieces, axis=1).reshape(n_count, nb, -1).transpose(1, 0, 2)
 
 
