@@ -708,6 +708,8 @@ def _vehicle_columns(model: HarmonicModel, w_harmonic: np.ndarray, spacing: floa
     harmonic) are solved once. A direct solve (a partial-fraction sum would lose the
     body's tiny high-frequency response)."""
     flat = w_harmonic.ravel()
+    if flat.size == 0:
+        return np.empty((0, 10, 4), dtype=complex), np.zeros(w_harmonic.shape, dtype=int)
     if spacing is None:
         first, inverse = np.arange(flat.size), np.arange(flat.size)
     else:
