@@ -89,6 +89,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse
+from threadpoolctl import threadpool_limits
 
 from ridepsd.grids import WAVENUMBER_POINTS_PER_BAY
 from ridepsd.model.channels import PREDICTED_CHANNELS, channel
@@ -346,7 +347,13 @@ def harmonic_pseudo_responses(
     f = np.asarray(frequencies_hz, dtype=float)
     if f.ndim != 1 or np.any(~(f > 0.0)):
         raise ValueError("frequencies_hz must be a 1-D array of positive frequencies")
-    w = 2.0 * np.pi * f
+    # one BLAS thread: a threaded product sums in another order, and the responses must
+    # be the same bits in every process (the cache, the committed bags, a replay)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _pseudo_responses(model, 2.0 * np.pi * f, channels, n_samples, chunk, interpolate)
+
+
+def _pseudo_responses(model, w, channels, n_samples, chunk, interpolate):
     times = np.arange(n_samples + 1) * model.period_s / n_samples  # 0..T, as in pem
     local_maps = _local_maps(model, times)
     interpolate = interpolate and _nodes_per_turn(model) is not None
@@ -361,9 +368,9 @@ def harmonic_pseudo_responses(
     slot = np.full(w_harmonic.shape, -1)
     slot[solved] = which
     assembly = _assembly(model)
-    out = np.empty((times.size, len(channels), f.size), dtype=complex)
-    for start in range(0, f.size, chunk):
-        members = np.arange(start, min(start + chunk, f.size))
+    out = np.empty((times.size, len(channels), w.size), dtype=complex)
+    for start in range(0, w.size, chunk):
+        members = np.arange(start, min(start + chunk, w.size))
         if grid is None:
             maps = _track_rows(model, w[members], -big_k, 2 * big_k + 1, local_maps)
             wheel_cols = vehicle[slot[members]]
@@ -415,7 +422,8 @@ def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarra
     w = np.asarray(angular_frequency_rad_s, dtype=float)
     big_k = model.harmonics
     n_h = 2 * big_k + 1
-    maps = _track_rows(model, w, -big_k, n_h, None)
+    with threadpool_limits(limits=1, user_api="blas"):  # the same bits in every process
+        maps = _track_rows(model, w, -big_k, n_h, None)
     factors = maps[..., : model.kernel_maps.shape[-1]].reshape(w.size, -1)
     return _kernel(model, _assembly(model), factors).reshape(w.size, 4, n_h, 4, n_h)
 
@@ -776,7 +784,11 @@ def _responses(model, assembly, w, maps, wheel_cols, channels, times):
             acc = acc[:, assembly.acc_index] * assembly.acc_phase  # (nf, n', (k, n))
             first = list(_BOGIES[0])
             harmonics[:, row] = np.matmul(acc, forces[:, first].reshape(nf, -1, 1))[..., 0]
-    harmonic_phase = np.exp(1j * w_harmonic[:, :, None] * times[None, None, :])  # (nf, n_h, n_t)
+    # exp(i (w + n Omega) t_q), t_q = q dt: powers of its first step, (nf, n_h, n_t)
+    harmonic_phase = np.empty((nf, n_h, times.size), dtype=complex)
+    harmonic_phase[..., 0] = 1.0
+    harmonic_phase[..., 1:] = np.exp(1j * w_harmonic * times[1])[..., None]
+    np.cumprod(harmonic_phase, axis=-1, out=harmonic_phase)
     values = np.matmul(harmonics, harmonic_phase)  # (nf, n_channels, n_t)
     local_rows = [row for row, spec in enumerate(kinds) if spec.kind in ("sleeper", "ballast")]
     if local_rows:
