@@ -85,6 +85,7 @@ rail: poles on the axis) is computed frequency by frequency, as is
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -238,6 +239,19 @@ def harmonic_model(
     if not isinstance(harmonics, int | np.integer) or harmonics < 0:
         raise ValueError(f"harmonics = {harmonics!r}: need an integer >= 0")
     q_max = 4 * m if q_max is None else int(q_max)
+    wheels = wheel_positions(params)
+    return HarmonicModel(
+        speed_mps=float(speed_mps),
+        period_s=params.track.sleeper_spacing_m / speed_mps,
+        **_speed_free(params, int(m), int(harmonics), q_max),
+        wheel_lags_s=wheels.time_lags_s(speed_mps),
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def _speed_free(params: ModelParameters, m: int, harmonics: int, q_max: int) -> dict:
+    """The fields of :class:`HarmonicModel` that do not depend on the speed (computed
+    once per parameter set; the arrays are read-only)."""
     spacing = params.track.sleeper_spacing_m
     wheels = wheel_positions(params)
     positions = wheels.x_m / spacing  # p_i in cells, track-fixed frame, node 0 = wheel 1
@@ -263,33 +277,34 @@ def harmonic_model(
     poles, residues = _cell_poles(params, m)  # (m, 8), (m, 8, 4, 2)
     # sum_b residues[j, p, row, b] Q_b of the run's entries (j = (q_max - i) mod m)
     j = np.mod(q_max - np.arange(m), m)
-    folded_residues = np.einsum("ipab,kib->kipa", residues[j], shape_blocks)
+    folded_residues = np.ascontiguousarray(np.einsum("ipab,kib->kipa", residues[j], shape_blocks))
     vehicle = vehicle_matrices(params.vehicle)
     vehicle_poles, _ = _poles_residues(vehicle.mass, vehicle.damping, vehicle.stiffness, [0])
-    return HarmonicModel(
-        speed_mps=float(speed_mps),
-        period_s=spacing / speed_mps,
-        harmonics=int(harmonics),
-        m=int(m),
+    fields = dict(
+        harmonics=harmonics,
+        m=m,
         q_max=q_max,
         shape=shape_q,
-        shape_blocks=np.ascontiguousarray(shape_blocks),
-        kernel_maps=np.ascontiguousarray(kernel_maps),
-        acc_maps=np.ascontiguousarray(acc_maps),
+        shape_blocks=shape_blocks,
+        kernel_maps=kernel_maps,
+        acc_maps=acc_maps,
         kernel_rows=_part_major(kernel_maps, blocks, m),
         acc_rows=_part_major(acc_maps, blocks, m),
         lags=lags,
         lag_index=lag_index,
         positions=positions,
         poles=poles,
-        folded_residues=np.ascontiguousarray(folded_residues),
+        folded_residues=folded_residues,
         node_spacing_rad_s=float(np.min(-poles.real)) / _SPACING_PER_DECAY,
         vehicle_pole_rad_s=float(np.max(np.abs(vehicle_poles))),
         vehicle=vehicle,
         vehicle_parameters=params.vehicle,
         contact_stiffness_n_per_m=params.contact_stiffness_n_per_m,
-        wheel_lags_s=wheels.time_lags_s(speed_mps),
     )
+    for value in fields.values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return fields
 
 
 def _part_major(maps: np.ndarray, blocks: int, m: int) -> np.ndarray:
