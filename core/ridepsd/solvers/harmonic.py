@@ -412,7 +412,7 @@ def harmonic_unit_spectrum_response(
         frequencies_hz=np.asarray(frequencies_hz, dtype=float),
         channels=tuple(channels),
         sample_times_s=np.arange(n_samples + 1) * model.period_s / n_samples,
-        gain=np.abs(y) ** 2,
+        gain=y.real**2 + y.imag**2,
     )
 
 
@@ -713,9 +713,11 @@ def _kernel(model: HarmonicModel, assembly: _Assembly, factors: np.ndarray) -> n
     columns (wheel, harmonic)."""
     nf = factors.shape[0]
     size = 4 * (2 * model.harmonics + 1)
-    kernel = np.zeros((nf, size * size), dtype=complex)
-    kernel[:, assembly.kernel_place] = factors[:, assembly.kernel_index] * assembly.kernel_phase
-    return kernel.reshape(nf, size, size)
+    # assembled in the factors' precision (the node maps are single precision)
+    kernel = np.zeros((nf, size * size), dtype=factors.dtype)
+    phase = assembly.kernel_phase.astype(factors.dtype)
+    kernel[:, assembly.kernel_place] = factors[:, assembly.kernel_index] * phase
+    return kernel.reshape(nf, size, size).astype(complex, copy=False)
 
 
 def _d_index(n_h: int) -> np.ndarray:
