@@ -26,11 +26,12 @@ extrapolation); everywhere the same rule applies.
 from __future__ import annotations
 
 import dataclasses
+import os
 import threading
 import time
 import warnings
 from collections import OrderedDict
-from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
@@ -206,6 +207,10 @@ def _compute(params: ModelParameters, config: PredictorConfig, speed_mps: float)
     return frequencies, result_gain
 
 
+# threads that read and verify cache files at a warm start (one per core: measured on
+# 2 cores, 1.16 s with one thread, 0.76 s with two, 0.82 s with four)
+_LOAD_THREADS = min(4, os.cpu_count() or 1)
+
 # Unit-spectrum responses are stored (on disk and in memory) in single precision: a
 # relative rounding of 6e-8 is far below any model or quadrature error, and it halves
 # the memory of the default grid. Exact reference results are rounded the same way.
@@ -347,11 +352,16 @@ class Predictor:
 
     def missing_speeds_kmh(self) -> list[float]:
         """Grid speeds whose cache file is absent or invalid (invalid ones are removed)."""
-        missing = []
-        for index, kmh in enumerate(self.config.speeds_kmh):
-            if index not in self._data and not self._load(index):
-                missing.append(kmh)
-        return missing
+        wanted = [i for i in range(len(self.config.speeds_kmh)) if i not in self._data]
+        # files read and verified on threads (reading and the checksum release the GIL):
+        # the warm start of the default grid is 139 files, 518 MB
+        with ThreadPoolExecutor(max_workers=_LOAD_THREADS) as pool:
+            found = list(pool.map(self._read, wanted))
+        return [
+            self.config.speeds_kmh[index]
+            for index, arrays in zip(wanted, found, strict=True)
+            if not self._take_loaded(index, arrays)
+        ]
 
     def prepare(self, *, jobs: int = 1, progress=None) -> Predictor:
         """Load every cached speed and compute (in ``jobs`` processes) the missing ones.
@@ -470,11 +480,17 @@ class Predictor:
             )
 
     def _load(self, index: int) -> bool:
-        kmh = self.config.speeds_kmh[index]
-        arrays = self.cache.load(_key(self.params, self.config, kmh))
+        return self._take_loaded(index, self._read(index))
+
+    def _read(self, index: int) -> dict | None:
+        """A speed's verified arrays from the cache, or None."""
+        return self.cache.load(_key(self.params, self.config, self.config.speeds_kmh[index]))
+
+    def _take_loaded(self, index: int, arrays: dict | None) -> bool:
         if arrays is None:
             return False
         if not self._accept(index, arrays):
+            kmh = self.config.speeds_kmh[index]
             self.cache.discard(
                 _key(self.params, self.config, kmh), "arrays do not match the configuration"
             )
