@@ -228,9 +228,7 @@ def _grid_with_every_kind_of_frequency(params, speed):
 
 
 @pytest.mark.parametrize("speed_kmh", (30.0, 250.0))
-def test_interpolated_track_maps_give_each_frequencys_own_responses_within_5e_3(
-    monitor, speed_kmh
-):
+def test_interpolated_track_maps_give_each_frequencys_own_responses_within_5e_3(monitor, speed_kmh):
     speed = speed_kmh / 3.6
     model = harmonic_model(monitor, speed)
     f = _grid_with_every_kind_of_frequency(monitor, speed)
