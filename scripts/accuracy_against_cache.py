@@ -7,7 +7,7 @@ cache keys differ from today's only by that version), and prints the largest rel
 change of any channel's std (t = 0, period mean, min, max) for the FRA classes 1-6
 (combined spectra) and classes 1 and 6 of eq. 60a alone, per speed and over the grid.
 
-    python scripts/accuracy_against_cache.py --reference ~/.cache/ridepsd \\
+    .venv/bin/python scripts/accuracy_against_cache.py --reference ~/.cache/ridepsd \\
         --reference-version 0.1.0 [--every 1] [--json out.json]
 
 The issue's rule: every std within 0.05 % of the reference.
@@ -17,17 +17,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from quadrature_thinning import SPECTRA, stds
 
 import ridepsd.online.cache as cache_module
 from ridepsd import PredictorConfig, monitor_parameters
 from ridepsd.online.cache import ResponseCache
 from ridepsd.online.predictor import _key, _speed_grid, _unit_gain
 from ridepsd.online.workers import single_blas_thread
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from quadrature_thinning import SPECTRA, stds  # the same std summary
 
 
 def _reference_key(params, config, kmh: float, version: str) -> str:
@@ -66,7 +69,7 @@ def main(argv=None):
             / stds(f, arrays["gain"].astype(float), kmh / 3.6, config)
             - 1.0
         )
-        spectrum, statistic, row = np.unravel_index(np.argmax(change), change.shape)
+        spectrum, _, row = np.unravel_index(np.argmax(change), change.shape)
         name = config.channels[row]
         rows.append({"speed_kmh": kmh, "max_std_change": float(change.max()), "channel": name})
         print(f"{kmh:6g} km/h  {change.max():.2e}  ({name}, {SPECTRA[spectrum]})", flush=True)
