@@ -179,8 +179,10 @@ def lagrange_weights(speeds: np.ndarray, speed: float) -> list[tuple[int, float]
 def interpolate_rows(log_x: np.ndarray, rows: np.ndarray, log_at: np.ndarray) -> np.ndarray:
     """Linear interpolation of every row of ``rows`` (n_rows, n) given at the increasing
     ``log_x`` (n,) (log frequencies) at ``log_at`` (m,), clamped to the ends: (n_rows, m)."""
-    index = np.clip(np.searchsorted(log_x, log_at), 1, log_x.size - 1)
-    x0, x1 = log_x[index - 1], log_x[index]
-    t = np.clip((log_at - x0) / (x1 - x0), 0.0, 1.0)
-    below, above = rows.take(index - 1, axis=1), rows.take(index, axis=1)
+    # the fractional position among the points (clamped at the ends): np.interp's merge
+    # of two sorted arrays instead of a binary search per point
+    position = np.interp(log_at, log_x, np.arange(log_x.size, dtype=float))
+    index = np.minimum(position.astype(np.intp), log_x.size - 2)
+    t = position - index
+    below, above = rows.take(index, axis=1), rows.take(index + 1, axis=1)
     return below + (above - below) * t
