@@ -501,9 +501,11 @@ def _track_rows(
     # R Q of every block, rows (part, beta, i) with the parts w_a, theta_a, sleeper,
     # ballast: the products over all blocks at once
     folded = np.empty((n_rows, 4, blocks, m), dtype=dtype)
+    product = np.empty((m, n_rows, 4), dtype=dtype)
     for beta in range(blocks):
         run = factors[:, beta : beta + n_count].reshape(m, n_rows, 8)
-        np.matmul(run, residues[beta], out=folded[:, :, beta].transpose(2, 0, 1))
+        np.matmul(run, residues[beta], out=product)
+        folded[:, :, beta] = product.transpose(1, 2, 0)
     flat = folded.reshape(n_rows, 4 * blocks * m)
     rail = 2 * blocks * m
     pieces = [flat[:, :rail] @ model.kernel_rows.astype(dtype, copy=False)]
