@@ -166,15 +166,14 @@ class HarmonicModel:
     shape_blocks : ndarray, (blocks, m, 2) complex
         The same in the order of a row's Doppler run: entry (beta, i) is
         q = q_max - beta m - i (zero beyond -q_max).
-    kernel_maps : ndarray, (blocks, 2 m, n_lags (4K+1)) complex
+    kernel_rows : ndarray, (2 blocks m, n_lags (4K+1)) complex
         W[q, a, s, d] = conj(Q(kappa_{q + d m}))_a exp(i kappa_q lag_s) / m (zero where
-        |q + d m| > q_max), rows (i, a) in the run's block order: the kernel factors
-        are G[s, d] = sum_{q, a} (R Q)_a W[q, a, s, d] (:func:`moving_point_kernel`).
-    acc_maps : ndarray, (blocks, 2 m, 2 (4K+1)) complex
-        The columns of ``kernel_maps`` of the lags from wheel 1 to the wheels of bogie 1
+        |q + d m| > q_max), rows (a, beta, i) in the run's block order (q = q_max - beta
+        m - i): the kernel factors are G[s, d] = sum_{q, a} (R Q)_a W[q, a, s, d]
+        (:func:`moving_point_kernel`), all blocks in one product.
+    acc_rows : ndarray, (2 blocks m, 2 (4K+1)) complex
+        The columns of ``kernel_rows`` of the lags from wheel 1 to the wheels of bogie 1
         (the rail acceleration under wheel 1).
-    kernel_rows, acc_rows : ndarray, (2 blocks m, n) complex
-        The same with rows (a, beta, i): all blocks in one product.
     lags : ndarray, (n_lags,)
         The distinct p_i - p_k (cells) of wheels i, k on one bogie.
     lag_index : ndarray of int, (4, 4)
@@ -207,8 +206,6 @@ class HarmonicModel:
     q_max: int
     shape: np.ndarray
     shape_blocks: np.ndarray
-    kernel_maps: np.ndarray
-    acc_maps: np.ndarray
     kernel_rows: np.ndarray
     acc_rows: np.ndarray
     lags: np.ndarray
@@ -286,8 +283,6 @@ def _speed_free(params: ModelParameters, m: int, harmonics: int, q_max: int) -> 
         q_max=q_max,
         shape=shape_q,
         shape_blocks=shape_blocks,
-        kernel_maps=kernel_maps,
-        acc_maps=acc_maps,
         kernel_rows=_part_major(kernel_maps, blocks, m),
         acc_rows=_part_major(acc_maps, blocks, m),
         lags=lags,
@@ -429,7 +424,7 @@ def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarra
         A_ik(n', n) = exp(i 2 pi d p_i) sum_{q, a} W[q, a, s_ik, d] Y_n(q)_a,
         Y_n(q) = R_{j(r)}(w_r) Q(kappa_q),   s_ik = p_i - p_k,
 
-    with W frequency independent (:attr:`HarmonicModel.kernel_maps`): per frequency and
+    with W frequency independent (:attr:`HarmonicModel.kernel_rows`): per frequency and
     harmonic one product of (4 n_q) numbers by (2 n_q, n_lags (4K+1)); the wheels enter
     only through the lag s between them (3 lags for the 4 wheel pairs of a bogie, the
     same on both bogies).
@@ -439,7 +434,7 @@ def moving_point_kernel(model: HarmonicModel, angular_frequency_rad_s: np.ndarra
     n_h = 2 * big_k + 1
     with threadpool_limits(limits=1, user_api="blas"):  # the same bits in every process
         maps = _track_rows(model, w, -big_k, n_h, None)
-    factors = maps[..., : model.kernel_maps.shape[-1]].reshape(w.size, -1)
+    factors = maps[..., : model.kernel_rows.shape[-1]].reshape(w.size, -1)
     return _kernel(model, _assembly(model), factors).reshape(w.size, 4, n_h, 4, n_h)
 
 
@@ -608,7 +603,7 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
     needed = first[:, None] + np.arange(p)
     needed = needed[weights != 0.0]
     nodes = np.unique((needed[:, None] + per_turn * np.arange(-big_k, big_k + 1)).ravel())
-    size = model.kernel_maps.shape[-1] + model.acc_maps.shape[-1]
+    size = model.kernel_rows.shape[-1] + model.acc_rows.shape[-1]
     size += 0 if local_maps is None else 2 * local_maps.shape[-1]
     rows = np.empty((nodes.size, size), dtype=_NODE_DTYPE)
     base, turn = np.mod(nodes, per_turn), np.floor_divide(nodes, per_turn)
