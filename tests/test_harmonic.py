@@ -132,10 +132,14 @@ def test_period_matrix_solver_converges_to_the_harmonic_one_at_second_order(para
         assert np.all((ratio > 3.0) & (ratio < 5.0)), ratios
 
 
+@pytest.mark.parametrize("parameter_set", ("params", "monitor"))
 @pytest.mark.parametrize(("speed_kmh", "steps_per_cycle"), [(100.0, 40), (250.0, 80)])
 def test_standard_deviations_of_the_two_solvers_agree_within_0_1_percent(
-    params, speed_kmh, steps_per_cycle
+    request, parameter_set, speed_kmh, steps_per_cycle
 ):
+    # the paper's undamped rail takes the harmonic solver's exact path; the monitor's
+    # damped rail its node grid (interpolated track and vehicle maps)
+    params = request.getfixturevalue(parameter_set)
     speed = speed_kmh / 3.6
     grid = frequency_grid(
         n_log=600,
@@ -227,32 +231,32 @@ def _grid_with_every_kind_of_frequency(params, speed):
     )
 
 
+def _interpolation_error(params, speed, f):
+    """|default - each frequency's own maps| / each channel's largest own response."""
+    model = harmonic_model(params, speed)
+    interpolated = harmonic_pseudo_responses(model, f)
+    exact = harmonic_pseudo_responses(model, f, interpolate=False)
+    return np.abs(interpolated - exact) / np.abs(exact).max(axis=(0, 2), keepdims=True)
+
+
 @pytest.mark.parametrize("speed_kmh", (30.0, 250.0))
 def test_interpolated_track_maps_give_each_frequencys_own_responses_within_5e_3(monitor, speed_kmh):
     speed = speed_kmh / 3.6
-    model = harmonic_model(monitor, speed)
-    f = _grid_with_every_kind_of_frequency(monitor, speed)
-    interpolated = harmonic_pseudo_responses(model, f)
-    exact = harmonic_pseudo_responses(model, f, interpolate=False)
+    error = _interpolation_error(monitor, speed, _grid_with_every_kind_of_frequency(monitor, speed))
     # 8 nodes spaced half the least damped cell pole's decay rate: the error of
     # interpolating that pole is at most 1e-2 of its peak (|omega(x) / omega(z)|), every
     # other pole's far less, and the pole is one of many terms; judged against each
     # channel's largest response (measured 2.5e-3 at 250 km/h, 1.2e-5 at 30)
-    scale = np.abs(exact).max(axis=(0, 2), keepdims=True)
-    assert np.all(np.abs(interpolated - exact) <= 5e-3 * scale)
+    assert np.all(error <= 5e-3)
 
 
 def test_a_frequency_on_a_node_gets_its_own_responses_to_single_precision(monitor):
     speed = 160 / 3.6
-    model = harmonic_model(monitor, speed)
     passing_hz = speed / monitor.track.sleeper_spacing_m
     f = passing_hz / 24 * np.array([7.0, 101.0, 2400.0])  # wavenumber points: on nodes
-    interpolated = harmonic_pseudo_responses(model, f)
-    exact = harmonic_pseudo_responses(model, f, interpolate=False)
     # no interpolation, only the nodes' single-precision products (6e-8 each, summed
     # over 321 wavenumbers)
-    scale = np.abs(exact).max(axis=(0, 2), keepdims=True)
-    assert np.all(np.abs(interpolated - exact) <= 1e-5 * scale)
+    assert np.all(_interpolation_error(monitor, speed, f) <= 1e-5)
 
 
 def test_a_frequencys_responses_do_not_depend_on_the_others_computed_with_it(monitor):

@@ -161,10 +161,8 @@ class HarmonicModel:
         Cells of each bogie's ring.
     q_max : int
         Wavenumbers kappa_q, |q| <= q_max, kept in every sum over q.
-    shape : ndarray, (2 q_max + 1, 2) complex
-        Q(kappa_q) for q = -q_max..q_max.
     shape_blocks : ndarray, (blocks, m, 2) complex
-        The same in the order of a row's Doppler run: entry (beta, i) is
+        Q(kappa_q) in the order of a row's Doppler run: entry (beta, i) is
         q = q_max - beta m - i (zero beyond -q_max).
     kernel_rows : ndarray, (2 blocks m, n_lags (4K+1)) complex
         W[q, a, s, d] = conj(Q(kappa_{q + d m}))_a exp(i kappa_q lag_s) / m (zero where
@@ -204,7 +202,6 @@ class HarmonicModel:
     harmonics: int
     m: int
     q_max: int
-    shape: np.ndarray
     shape_blocks: np.ndarray
     kernel_rows: np.ndarray
     acc_rows: np.ndarray
@@ -281,7 +278,6 @@ def _speed_free(params: ModelParameters, m: int, harmonics: int, q_max: int) -> 
         harmonics=harmonics,
         m=m,
         q_max=q_max,
-        shape=shape_q,
         shape_blocks=shape_blocks,
         kernel_rows=_part_major(kernel_maps, blocks, m),
         acc_rows=_part_major(acc_maps, blocks, m),
@@ -614,6 +610,7 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
     np.maximum.at(high, base, turn)
     # bases of similar turn ranges in one product (bases sorted by their range)
     bases = bases[np.lexsort((high[bases], low[bases]))]
+    slot = np.empty(per_turn, dtype=int)  # a base's place in its group
     start = 0
     while start < bases.size:
         stop = start + 1
@@ -627,10 +624,9 @@ def _node_grid(model: HarmonicModel, w: np.ndarray, local_maps) -> _NodeGrid:
         n_lo = int(low[group].min())
         n_count = int(high[group].max()) - n_lo + 1
         maps = _track_rows(model, group * h, n_lo, n_count, local_maps, _NODE_DTYPE)
+        slot[group] = np.arange(group.size)
         where = np.flatnonzero(np.isin(base, group))
-        slot = np.searchsorted(group, base[where], sorter=np.argsort(group))
-        order = np.argsort(group)
-        rows[where] = maps[order[slot], turn[where] - n_lo]
+        rows[where] = maps[slot[base[where]], turn[where] - n_lo]
         start = stop
     # the vehicle columns where the vehicle is smooth on the nodes' scale: |W| at least
     # 4 x its largest pole (and 12 node spacings from its rigid-body poles at 0)
