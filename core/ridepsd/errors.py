@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 __all__ = [
     "CacheWarning",
+    "IdentificationWarning",
     "MeasurementWarning",
     "NotPreparedError",
     "RidepsdWarning",
@@ -30,6 +31,11 @@ class RidepsdWarning(UserWarning):
 
 class CacheWarning(RidepsdWarning):
     """A cache file was discarded, or the cache folder cannot be written."""
+
+
+class IdentificationWarning(RidepsdWarning):
+    """A reference run cannot tell some of the vehicle's parameters apart, or is thin
+    (one speed, a channel missing in most sections): the estimate holds, with less."""
 
 
 class MeasurementWarning(RidepsdWarning):

@@ -57,7 +57,9 @@ __all__ = [
     "EstimatorOptions",
     "RoughnessEstimate",
     "SectionEstimate",
+    "band_covariance",
     "calibrate",
+    "channel_bands",
     "estimate_section",
 ]
 
@@ -87,6 +89,12 @@ class EstimatorOptions:
         Standard error of ln g_c (from :func:`calibrate`; default 0): a persistent error,
         added to every section's roughness interval and to the vehicle-fault tests, which
         would otherwise read a calibration error accumulated over sections as a fault.
+    discrepancy : dict of str -> float
+        Per channel tau_c, the model's error per band on the ln scale (from
+        :func:`ridepsd.estimation.identify.identify_vehicle`; default 0): every band of
+        the channel carries the extra relative variance tau_c² (its dof become
+        2 / (2 / nu + tau²)), and the part of a channel's roughness error it causes is
+        the same in every section (added to the vehicle tests like a calibration error).
     passing_mask_bins : float
         Bins within this many bins of a sleeper-passing multiple are masked.
     levels : tuple of float
@@ -95,6 +103,11 @@ class EstimatorOptions:
         False-alarm rate of one band's deviation flag.
     fault_false_alarm : float
         False-alarm rate of a section's vehicle-fault flag (all its tests together).
+    reference : VehicleReference, optional
+        The identified vehicle (:class:`ridepsd.estimation.diagnosis.VehicleReference`):
+        each section also tests the suspension elements' factors against it over the
+        fault window (:attr:`SectionEstimate.diagnosis`), and a section whose element has
+        changed is estimated with the changed factor.
     fault_window : int
         Sections whose evidence the vehicle-fault flag accumulates: this one and up to
         ``fault_window - 1`` before it (5 sections of 200 m: 1 km of track). A degraded
@@ -109,12 +122,14 @@ class EstimatorOptions:
     band_limits_hz: dict = field(default_factory=lambda: dict(DEFAULT_BAND_LIMITS_HZ))
     calibration: dict = field(default_factory=dict)
     calibration_se_log: dict = field(default_factory=dict)
+    discrepancy: dict = field(default_factory=dict)
     passing_mask_bins: float = 1.5
     levels: tuple = (0.9, 0.95)
     band_false_alarm: float = 0.01
     fault_false_alarm: float = 0.01
     fault_window: int = 5
     min_bins: int = 2
+    reference: object | None = field(default=None, compare=False)
 
     def __post_init__(self):
         track = spectrum_by_name(self.spectrum)
@@ -126,6 +141,9 @@ class EstimatorOptions:
         for rate in (self.band_false_alarm, self.fault_false_alarm):
             if not 0 < rate < 0.5:
                 raise ValueError(f"false-alarm rate {rate!r}: need 0 < rate < 0.5")
+        for name, tau in self.discrepancy.items():
+            if not (np.isfinite(tau) and tau >= 0):
+                raise ValueError(f"discrepancy of {name} = {tau!r}: need a finite value >= 0")
         if not (isinstance(self.fault_window, int) and self.fault_window >= 1):
             raise ValueError(f"fault_window = {self.fault_window!r}: need an integer >= 1")
 
@@ -141,7 +159,8 @@ class BandFit:
     ``measured`` and the ``expected_*`` values are mean PSDs over the band's bins,
     (m/s²)²/Hz; ``ratio`` = measured / expected at the configured roughness with its
     chi-square interval (``ratio_low``, ``ratio_high``, at 1 - band_false_alarm) and
-    ``deviates`` when 1 lies outside it.
+    ``deviates`` when 1 lies outside it; ``dof`` includes the model discrepancy
+    ``discrepancy`` (tau², relative variance of the band's model error).
     """
 
     lower_hz: float
@@ -157,6 +176,7 @@ class BandFit:
     ratio_low: float
     ratio_high: float
     deviates: bool
+    discrepancy: float = 0.0
     covariance: WelchCovariance | None = field(default=None, repr=False, compare=False)
     bin_index: np.ndarray | None = field(default=None, repr=False, compare=False)
 
@@ -169,7 +189,9 @@ class ChannelFit:
     """One channel of a section: its bands, its own roughness scale and its fit.
 
     ``theta`` and ``theta_se_log`` are the channel's own estimate (ln-scale standard error);
-    ``deviance`` the misfit about it with ``p_value`` (chi-square, bands - 1 dof).
+    ``deviance`` the misfit about it with ``p_value`` (chi-square, bands - 1 dof);
+    ``discrepancy_se_log`` the part of ``theta_se_log`` the model's discrepancy causes,
+    the same in every section.
     """
 
     channel: str
@@ -178,6 +200,7 @@ class ChannelFit:
     theta_se_log: float
     deviance: float
     p_value: float
+    discrepancy_se_log: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -230,6 +253,8 @@ class SectionEstimate:
     fault_p_value: float
     excluded_channels: tuple = ()
     fault_sections: int = 1
+    diagnosis: object | None = None
+    evidence: object | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         """JSON-ready summary (no arrays)."""
@@ -246,6 +271,7 @@ class SectionEstimate:
             "fault_p_value": self.fault_p_value,
             "fault_sections": self.fault_sections,
             "excluded_channels": list(self.excluded_channels),
+            "diagnosis": self.diagnosis.to_dict() if self.diagnosis is not None else None,
             "channels": {},
         }
         if self.roughness is not None:
@@ -285,8 +311,10 @@ class SectionEstimate:
         return out
 
 
-def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spacing_m):
-    """The channel's :class:`BandFit` list (ratios at the configured roughness)."""
+def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spacing_m):
+    """The channel's :class:`BandFit` list (ratios at the configured roughness) from
+    ``gains`` (a :class:`~ridepsd.estimation.models.UnitGains` at the spectrum's speed);
+    ``spacing_m``: the sleeper spacing, whose passing multiples are masked."""
     name = spectrum.channel
     f = spectrum.frequencies_hz
     df = spectrum.resolution_hz
@@ -298,6 +326,7 @@ def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, sp
     last_bin = int(np.searchsorted(f, bands[-1, 2]))
     noise = float(options.noise_psd.get(name, 0.0))
     gain = float(options.calibration.get(name, 1.0))
+    tau2 = float(options.discrepancy.get(name, 0.0)) ** 2
     fine = spectrum.fine_frequencies_hz(last_bin)
     positive = fine > 0
     unit = np.zeros_like(fine)
@@ -321,7 +350,8 @@ def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, sp
         mu = a_long + a_short + noise
         variance = configured[np.ix_(bins, bins)].sum() / bins.size**2
         if mu > 0 and variance > 0:
-            rows.append((lower, centre, upper, bins, a_long, a_short, 2.0 * mu**2 / variance))
+            dof = 2.0 / (2.0 * variance / mu**2 + tau2)
+            rows.append((lower, centre, upper, bins, a_long, a_short, dof))
     if not rows:
         return []
     dofs = np.array([row[-1] for row in rows])
@@ -348,6 +378,7 @@ def _channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, sp
                 ratio_low=ratio / hi_k,
                 ratio_high=ratio / lo_k,
                 deviates=bool(ratio < lo_k or ratio > hi_k),
+                discrepancy=tau2,
                 covariance=covariance,
                 bin_index=bins,
             )
@@ -381,8 +412,22 @@ def _fit_theta(bands) -> tuple[float, float]:
     mu = theta * a + fixed
     info = np.sum(0.5 * nu * (theta * a / mu) ** 2)
     weights = 0.5 * nu * theta * a / mu**2  # d score / d P_b
-    variance = weights @ _band_covariance(bands, theta) @ weights
+    variance = weights @ band_covariance(bands, theta) @ weights
     return float(theta), float(np.sqrt(variance) / info)
+
+
+def _discrepancy_error(bands, theta: float) -> float:
+    """Standard error of ln theta that the bands' model discrepancy alone causes (the
+    sandwich of :func:`_fit_theta` with only tau² mu² as the bands' covariance)."""
+    tau2 = np.array([b.discrepancy for b in bands])
+    if not np.any(tau2 > 0):
+        return 0.0
+    nu = np.array([b.dof for b in bands])
+    a = np.array([b.expected_long for b in bands])
+    mu = np.array([b.expected(theta) for b in bands])
+    info = np.sum(0.5 * nu * (theta * a / mu) ** 2)
+    weights = 0.5 * nu * theta * a / mu**2
+    return float(np.sqrt(np.sum(weights**2 * tau2 * mu**2)) / info)
 
 
 def _banded(table: np.ndarray) -> np.ndarray:
@@ -406,12 +451,15 @@ def _membership(bands, rows: int) -> np.ndarray:
     return m
 
 
-def _band_covariance(bands, theta: float) -> np.ndarray:
+def band_covariance(bands, theta: float) -> np.ndarray:
     """Covariance of the band means (n_bands, n_bands) at roughness scale ``theta``
     (:class:`ridepsd.estimation.spectra.WelchCovariance`): M D M^T per pair of bin grids.
     Bands of two channels on the same bin grid are taken as fully coherent (one
     irregularity drives both: the geometric mean of their covariances), on different grids
-    as independent."""
+    as independent. A band whose expected value differs from its Welch table's (the
+    parts scaled for another parameter set) keeps the table's relative covariance; each
+    band's model discrepancy (:attr:`BandFit.discrepancy`) adds tau² mu² to its
+    variance."""
     groups: dict[int, list[int]] = {}
     for k, band in enumerate(bands):
         groups.setdefault(id(band.covariance), []).append(k)
@@ -435,6 +483,14 @@ def _band_covariance(bands, theta: float) -> np.ndarray:
             block = m_a @ dense @ m_b.T
             cov[np.ix_(a, b)] = block
             cov[np.ix_(b, a)] = block.T
+    # bands whose expected parts were changed after their Welch tables (a parameter
+    # change, :mod:`ridepsd.estimation.parametric`) keep the tables' relative covariance
+    mu = np.array([band.expected(theta) for band in bands])
+    tabled = np.array([band.covariance.expected(theta)[band.bin_index].mean() for band in bands])
+    scale = np.divide(mu, tabled, out=np.ones_like(mu), where=tabled > 0)
+    cov *= np.outer(scale, scale)
+    # the model's discrepancy: independent between bands
+    cov[np.diag_indices_from(cov)] += np.array([band.discrepancy for band in bands]) * mu**2
     return cov
 
 
@@ -445,7 +501,7 @@ def _deviance(bands, theta: float) -> tuple[float, float]:
     nu = np.array([b.dof for b in bands])
     deviance = float(np.sum(nu * (r - 1.0 - np.log(r))))
     mu = np.array([b.expected(theta) for b in bands])
-    cov = _band_covariance(bands, theta) / np.outer(mu, mu)
+    cov = band_covariance(bands, theta) / np.outer(mu, mu)
     scale = 1.0 / np.sqrt(np.diag(cov))
     corr = cov * np.outer(scale, scale)
     # one parameter fitted: the residuals live in B - 1 dimensions
@@ -488,24 +544,53 @@ def estimate_section(
     spacing = params.track.sleeper_spacing_m
     fits = {}
     for name, spectrum in section.spectra.items():
-        bands = _channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
+        bands = channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
         if not bands:
             continue
         theta, se = _fit_theta(bands)
         deviance, p_value = (
             _deviance(bands, theta) if np.isfinite(theta) and len(bands) > 1 else (0.0, 1.0)
         )
-        fits[name] = ChannelFit(name, tuple(bands), theta, se, deviance, p_value)
+        persistent = _discrepancy_error(bands, theta) if np.isfinite(theta) else 0.0
+        fits[name] = ChannelFit(name, tuple(bands), theta, se, deviance, p_value, persistent)
     window = previous[max(len(previous) - options.fault_window + 1, 0) :]
     history = [e.channels for e in window] + [fits]
     fault_p, culprit = _vehicle_tests(history, set(fits), options.calibration_se_log)
+    evidence = diagnosis = None
+    if options.reference is not None:
+        # two families of tests (the channels' agreement, the elements' factors): each
+        # at half the false-alarm rate
+        evidence = options.reference.evidence(section, gains, params, options)
+        evidence_window = [e.evidence for e in window] + [evidence]
+        diagnosis = options.reference.diagnose(evidence_window, options.fault_false_alarm / 2)
+        fault_p = min(1.0, 2.0 * min(fault_p, diagnosis.p_value if diagnosis else 1.0))
     fault = bool(fault_p < options.fault_false_alarm)
+    if fault and diagnosis is not None and diagnosis.p_value < options.fault_false_alarm:
+        # a named element has changed: the section's roughness with its new factor
+        changed = options.reference.bands_under(evidence, diagnosis)
+        refitted = {
+            name: dataclasses.replace(fits[name], bands=tuple(bands))
+            for name, bands in changed.items()
+            if name in fits
+        }
+        return SectionEstimate(
+            section=section,
+            roughness=_combined(refitted, options),
+            channels=fits,
+            fault=True,
+            fault_p_value=float(fault_p),
+            fault_sections=len(history),
+            diagnosis=diagnosis,
+            evidence=evidence,
+        )
     # channels that the vehicle's fault has moved must not move the roughness estimate:
     # drop the most implicated one until the others agree (or one is left)
     kept, p_kept = set(fits), fault_p
     while p_kept < options.fault_false_alarm and len(kept) > 1 and culprit is not None:
         kept.discard(culprit)
         p_kept, culprit = _vehicle_tests(history, kept, options.calibration_se_log)
+        if options.reference is not None:
+            p_kept = min(1.0, 2.0 * p_kept)
     excluded = tuple(name for name in fits if name not in kept)
     roughness = _combined({n: f for n, f in fits.items() if n in kept}, options)
     return SectionEstimate(
@@ -516,6 +601,8 @@ def estimate_section(
         fault_p_value=float(fault_p),
         excluded_channels=excluded,
         fault_sections=len(history),
+        diagnosis=diagnosis,
+        evidence=evidence,
     )
 
 
@@ -557,8 +644,12 @@ def _vehicle_tests(history: list, names: set, calibration_se_log: dict) -> tuple
                 total += np.log(fa.theta / fb.theta) / variance
             if weight > 0:
                 # the mean over the sections, and its variance: theirs plus the gains'
-                # calibration errors, which are the same in every section
-                known = calibration_se_log.get(a, 0.0) ** 2 + calibration_se_log.get(b, 0.0) ** 2
+                # calibration errors and the model's discrepancy, the same in every section
+                known = sum(
+                    calibration_se_log.get(c, 0.0) ** 2
+                    + (current[c].discrepancy_se_log ** 2 if c in current else 0.0)
+                    for c in (a, b)
+                )
                 z = (total / weight) / np.sqrt(1.0 / weight + known)
                 tests.append((float(2 * scipy.stats.norm.sf(abs(z))), (a, b)))
     if not tests:
@@ -669,7 +760,7 @@ def calibrate(
     collected: dict[str, list] = {}
     for section in sections:
         for name, spectrum in section.spectra.items():
-            bands = _channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
+            bands = channel_bands(spectrum, gains(spectrum.speed_mps), options, spacing)
             collected.setdefault(name, []).extend(bands)
     out, errors = {}, {}
     for name, bands in collected.items():

@@ -44,6 +44,7 @@ __all__ = [
     "channel_spectrum",
     "section_spectra",
     "third_octave_bands",
+    "window_transform",
 ]
 
 # segment length per channel (m of track): the car body's content lies below ~10 Hz
@@ -139,7 +140,7 @@ KERNEL_BINS = 4  # half width of the window transform kept, bins
 _WINDOWS: dict[int, np.ndarray] = {}
 
 
-def _window_transform(nperseg: int) -> np.ndarray:
+def window_transform(nperseg: int) -> np.ndarray:
     """Hann transform W at k / OVERSAMPLE bins, k = -32..32, normalised sum |W|² = 1."""
     if nperseg not in _WINDOWS:
         w = scipy.signal.get_window("hann", nperseg)
@@ -168,7 +169,7 @@ class WelchCovariance:
 
     def __init__(self, spectrum: WelchSpectrum, scaled, fixed, last_bin: int):
         self.spectrum = spectrum
-        w = _window_transform(spectrum.nperseg)
+        w = window_transform(spectrum.nperseg)
         half = KERNEL_BINS * OVERSAMPLE
         k = np.arange(-half, half + 1)
         shifts = np.arange(-2 * KERNEL_BINS, 2 * KERNEL_BINS + 1)  # d = j - i, bins

@@ -31,10 +31,12 @@ __all__ = [
     "TrackParameters",
     "VehicleParameters",
     "default_parameters",
+    "format_parameters",
     "load_parameters",
     "monitor_parameters",
     "parameters_from_dict",
     "rail_stiffness_damping_s",
+    "read_identification",
 ]
 
 
@@ -278,12 +280,14 @@ def parameters_from_dict(document: dict) -> ModelParameters:
         Missing or unknown section/key, wrong unit, non-number, value out of range,
         inconsistent geometry.
     """
-    unknown_sections = set(document) - set(_SECTIONS) - {"half_model"}
+    unknown_sections = set(document) - set(_SECTIONS) - {"half_model", "identification"}
     if unknown_sections:
         raise ParameterError(
             f"unknown section(s) {sorted(unknown_sections)}; allowed: "
-            f"{sorted([*_SECTIONS, 'half_model'])}"
+            f"{sorted([*_SECTIONS, 'half_model', 'identification'])}"
         )
+    if not isinstance(document.get("identification", {}), dict):
+        raise ParameterError("[identification] must be a table")
     halve = document.get("half_model", {}).get("halve", [])
     extra = set(document.get("half_model", {})) - {"halve"}
     if extra:
@@ -371,6 +375,67 @@ def load_parameters(path: str | Path) -> ModelParameters:
         return parameters_from_dict(document)
     except ParameterError as error:
         raise ParameterError(f"{path}: {error}") from None
+
+
+def read_identification(path: str | Path) -> dict | None:
+    """The ``[identification]`` table of a parameter file written by ``ridepsd identify``
+    (per parameter its factor against the base, ln standard error and identifiability;
+    the model discrepancy per channel), or None if the file has none."""
+    load_parameters(path)
+    with Path(path).open("rb") as handle:
+        return tomllib.load(handle).get("identification")
+
+
+def format_parameters(
+    params: ModelParameters, *, header: str = "", identification: dict | None = None
+) -> str:
+    """``params`` as a parameter file :func:`load_parameters` reads back to the same values
+    (the halved fields written as full-vehicle values with the same ``[half_model]`` rule),
+    with an optional ``[identification]`` table (plain keys, numbers, booleans, strings).
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from ridepsd import default_parameters
+    >>> params = default_parameters()
+    >>> parameters_from_dict(tomllib.loads(format_parameters(params))) == params
+    True
+    """
+    lines = [f"# {line}" for line in header.splitlines()] + [""]
+    for section, (fields, _) in _SECTIONS.items():
+        lines.append(f"[{section}]")
+        group = getattr(params, section)
+        for key, spec in fields.items():
+            value = getattr(group, spec.attr)
+            if f"{section}.{key}" in params.halved_fields:
+                value *= 2.0
+            lines.append(f'{key} = {{ value = {value!r}, unit = "{spec.si_unit}" }}')
+        lines.append("")
+    lines += ["[half_model]", f"halve = {_toml_value(list(params.halved_fields))}", ""]
+    if identification:
+        lines += _toml_table("identification", identification)
+    return "\n".join(lines)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(float(value)) if math.isfinite(value) else '"nan"'
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def _toml_table(name: str, table: dict) -> list[str]:
+    plain = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    nested = {k: v for k, v in table.items() if isinstance(v, dict)}
+    lines = [f"[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in plain.items()] + [""]
+    for key, sub in nested.items():
+        lines += _toml_table(f"{name}.{key}", sub)
+    return lines
 
 
 def default_parameter_file() -> Path:

@@ -28,8 +28,10 @@ __all__ = [
     "BOGIE_BOUNCE",
     "BOGIE_PITCH",
     "N_VEHICLE_DOF",
+    "SPRUNG_MODES",
     "WHEEL_DOFS",
     "VehicleMatrices",
+    "sprung_modes",
     "vehicle_channel_weights",
     "vehicle_matrices",
 ]
@@ -121,3 +123,54 @@ def vehicle_matrices(vehicle: VehicleParameters) -> VehicleMatrices:
             stiffness += vehicle.primary_stiffness_n_per_m * np.outer(primary, primary)
             damping += vehicle.primary_damping_ns_per_m * np.outer(primary, primary)
     return VehicleMatrices(mass=mass, damping=damping, stiffness=stiffness)
+
+
+SPRUNG_MODES = ("body_bounce", "body_pitch", "bogie_bounce", "bogie_pitch")
+_MODE_DOFS = {
+    "body_bounce": (BODY_BOUNCE,),
+    "body_pitch": (BODY_PITCH,),
+    "bogie_bounce": BOGIE_BOUNCE,
+    "bogie_pitch": BOGIE_PITCH,
+}
+
+
+def sprung_modes(vehicle: VehicleParameters) -> dict[str, tuple[float, float]]:
+    """Natural frequency (Hz) and modal damping ratio of the car body's and bogies' modes
+    with the wheelsets held (the modes that shape the car-body and bogie spectra).
+
+    The undamped modes phi of the six sprung dofs (K phi = w² M phi with M, K of eq. 26
+    without the wheelset rows and columns), f = w / 2 pi, and the modal damping ratio
+    zeta = phi^T C phi / (2 w phi^T M phi) (defined above critical too: the bogie's
+    bounce with the paper's secondary damper is near 1). Each mode is named by the dof
+    group holding most of its kinetic energy; of the two bogie modes of a kind (in and
+    out of phase) the lower is returned.
+
+    Returns
+    -------
+    dict of str -> (float, float)
+        :data:`SPRUNG_MODES` -> (frequency Hz, damping ratio).
+
+    Examples
+    --------
+    >>> from ridepsd import default_parameters
+    >>> modes = sprung_modes(default_parameters().vehicle)
+    >>> f"{modes['body_bounce'][0]:.2f} Hz, zeta {modes['body_bounce'][1]:.2f}"
+    '0.93 Hz, zeta 0.43'
+    """
+    matrices = vehicle_matrices(vehicle)
+    keep = np.arange(6)
+    m = np.diag(matrices.mass)[keep]
+    c = matrices.damping[np.ix_(keep, keep)]
+    k = matrices.stiffness[np.ix_(keep, keep)]
+    scale = 1.0 / np.sqrt(m)
+    values, vectors = np.linalg.eigh(k * np.outer(scale, scale))
+    candidates: dict[str, list[tuple[float, float]]] = {name: [] for name in SPRUNG_MODES}
+    for value, vector in zip(values, vectors.T, strict=True):
+        phi = vector * scale  # mass-normalised: phi^T M phi = 1
+        w = float(np.sqrt(max(value, 0.0)))
+        energy = phi**2 * m
+        shares = {name: energy[list(dofs)].sum() for name, dofs in _MODE_DOFS.items()}
+        name = max(shares, key=shares.get)
+        zeta = float(phi @ c @ phi) / (2.0 * w) if w > 0 else float("inf")
+        candidates[name].append((w / (2 * np.pi), zeta))
+    return {name: min(found) for name, found in candidates.items()}

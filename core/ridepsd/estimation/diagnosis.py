@@ -1,0 +1,316 @@
+"""Vehicle faults as changes of named parameters against an identified reference.
+
+After identification (:mod:`~ridepsd.estimation.identify`) the vehicle the estimator
+inverts is the reference car. In service a damper or a spring degrades: one element's
+value moves while the roughness keeps changing section by section. For each element e
+of :data:`ELEMENTS` and each factor on a grid of ln factors x (:data:`GRID`), every
+section's bands give the Gamma negative log-likelihood with the section's roughness
+profiled out (its own best theta; :class:`SectionEvidence`). Over a window of sections
+(default 5 of 200 m: 1 km) the profiles add up:
+
+- **estimate**: x_e = the window's minimum (a parabola through the grid's three lowest
+  points);
+- **error**: the likelihood counts the channels' shared randomness several times (one
+  irregularity drives them all), so its curvature H is corrected by the sandwich ratio
+  J / H at the reference (J the score's variance with the bands' covariance, as in
+  identification): var x_e = (J / H) / h(x_e), h the profile's curvature there; plus
+  the reference's own error (its identified standard error; the prior's when it was not
+  identified);
+- **test**: a change counts when |x_e| exceeds ``min_change`` (default ln 1.1: smaller
+  changes are within a vehicle's tolerances) by more than z sigma, one-sided, z at the
+  false-alarm rate Bonferroni-divided over the elements;
+- **naming**: the element whose factor explains the window best (largest likelihood
+  gain, sandwich-corrected); its factor and 95 % interval are reported, and the
+  section's roughness is estimated again with that factor (a fault no longer drags it).
+
+An element is *diagnosable* in a window when its error is below ``max_se`` (default 0.25:
+a halving is then 2.8 sigma): with the car body and bogie alone the primary stiffness is
+barely seen. Windows overlap (one per section), so the false-alarm rate per window is
+also about the rate per section; per km of 200 m sections it is at most 5 times that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.stats
+
+from ridepsd.estimation.identify import section_covariance
+from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
+
+__all__ = ["ELEMENTS", "GRID", "FaultDiagnosis", "SectionEvidence", "VehicleReference"]
+
+ELEMENTS = tuple(p.key for p in PARAMETERS if p.element)
+# ln factors: 0.3 to 2.5 in steps of about 0.1, 0 (the reference) on the grid
+GRID = np.concatenate([np.linspace(np.log(0.3), 0.0, 13), np.linspace(0.0, np.log(2.5), 10)[1:]])
+_ZERO = int(np.flatnonzero(GRID == 0.0)[0])
+
+
+@dataclass(frozen=True)
+class SectionEvidence:
+    """What one section says about each element's factor.
+
+    Attributes
+    ----------
+    profile : ndarray (n_elements, n_grid)
+        Negative log-likelihood at each grid factor, the section's roughness profiled.
+    thetas : ndarray (n_elements, n_grid)
+        That roughness scale at each grid factor.
+    information, score_variance : ndarray (n_elements,)
+        H and J of the profiled score at the reference.
+    model : SectionModel
+        The section's bands as functions of the factors (for the roughness under a fault).
+    """
+
+    profile: np.ndarray
+    thetas: np.ndarray
+    information: np.ndarray
+    score_variance: np.ndarray
+    model: SectionModel = field(repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class FaultDiagnosis:
+    """The window's verdict on the vehicle.
+
+    Attributes
+    ----------
+    element : str or None
+        Key of the element that explains the window best (None: nothing diagnosable).
+    label : str
+    factor, low, high : float
+        Its factor against the reference and the interval at ``level``.
+    p_value : float
+        Of the change test (Bonferroni over the elements).
+    flagged : bool
+    sections : int
+        Sections in the window.
+    diagnosable : tuple of str
+        Elements whose error in this window is below ``max_se``.
+    level : float
+    """
+
+    element: str | None
+    label: str
+    factor: float
+    low: float
+    high: float
+    p_value: float
+    flagged: bool
+    sections: int
+    diagnosable: tuple
+    level: float = 0.95
+
+    def to_dict(self) -> dict:
+        return {
+            "element": self.element,
+            "label": self.label,
+            "factor": self.factor,
+            "interval": [self.low, self.high],
+            "level": self.level,
+            "p_value": self.p_value,
+            "flagged": self.flagged,
+            "sections": self.sections,
+            "diagnosable": list(self.diagnosable),
+        }
+
+    def text(self) -> str:
+        """``secondary damping 0.52 [0.45, 0.60] of reference``."""
+        if self.element is None:
+            return "no element diagnosable"
+        return f"{self.label} {self.factor:.2f} [{self.low:.2f}, {self.high:.2f}] of reference"
+
+
+@dataclass(frozen=True)
+class VehicleReference:
+    """The identified vehicle the faults are measured against.
+
+    Attributes
+    ----------
+    se_log : dict of str -> float
+        Per element the standard error of the reference's ln value.
+    elements : tuple of str
+    min_change : float
+        ln factor below which a change is not a fault.
+    max_se : float
+        An element with a larger window error is not diagnosable there.
+    level : float
+        Of the reported factor intervals.
+
+    Examples
+    --------
+    >>> reference = VehicleReference.from_table(
+    ...     {"parameters": {"secondary_damping": {"change_se_log": 0.05}}})
+    >>> reference.se_log["secondary_damping"], reference.se_log["primary_stiffness"]
+    (0.05, 0.25)
+    """
+
+    se_log: dict
+    elements: tuple = ELEMENTS
+    min_change: float = float(np.log(1.1))
+    max_se: float = 0.25
+    level: float = 0.95
+    _grids: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @classmethod
+    def from_table(cls, table: dict | None, *, unknown_se_log: float = 0.25, **kwargs):
+        """From a parameter file's ``[identification]`` table: per element its
+        ``change_se_log`` (the reference's error of that element with the rest of the
+        car held). Without a table (the nominal vehicle) or an entry, every element is
+        known to ``unknown_se_log``, the identification prior's spread."""
+        entries = (table or {}).get("parameters", {})
+        se = {}
+        for key in kwargs.get("elements", ELEMENTS):
+            value = entries.get(key, {}).get("change_se_log", unknown_se_log)
+            se[key] = float(value) if np.isfinite(value) else float(unknown_se_log)
+        return cls(se_log=se, **kwargs)
+
+    def _transfer(self, params, channels) -> TransferGrid:
+        key = (params, tuple(channels))
+        if key not in self._grids:
+            if len(self._grids) >= 4:
+                self._grids.pop(next(iter(self._grids)))
+            self._grids[key] = TransferGrid(params, tuple(channels))
+        return self._grids[key]
+
+    def evidence(self, section, gains, params, options) -> SectionEvidence | None:
+        """The :class:`SectionEvidence` of ``section`` (None without usable bands)."""
+        channels = tuple(c for c in section.spectra if c in _VEHICLE_CHANNELS)
+        if not channels:
+            return None
+        model = SectionModel(section, gains, self._transfer(params, channels), options, params)
+        if not model.channels:
+            return None
+        measured = np.concatenate([c.measured for c in model.channels.values()])
+        dof = np.concatenate([c.dof for c in model.channels.values()])
+        n_e, n_g = len(self.elements), GRID.size
+        a = np.empty((n_e, n_g, measured.size))  # roughness-scaled part at theta = 1
+        c = np.empty_like(a)  # fixed part with the noise
+        for i, key in enumerate(self.elements):
+            for k, x in enumerate(GRID):
+                parts = model.expected(1.0, {key: float(np.exp(x))})
+                long = np.concatenate([p[1] for p in parts.values()])
+                a[i, k] = long
+                c[i, k] = np.concatenate([p[0] for p in parts.values()]) - long
+        theta, profile = _profile(measured, dof, a, c)
+        # the profiled score at the reference and its variance
+        w = 0.5 * dof
+        t0 = theta[0, _ZERO]
+        mu0 = t0 * a[0, _ZERO] + c[0, _ZERO]
+        d_theta = t0 * a[0, _ZERO] / mu0
+        h = np.empty(n_e)
+        j = np.empty(n_e)
+        sizes = [ch.measured.size for ch in model.channels.values()]
+        mu_dict = dict(zip(model.channels, np.split(mu0, np.cumsum(sizes)[:-1]), strict=True))
+        sigma = section_covariance(model, t0, mu_dict)
+        for i in range(n_e):
+            up = np.log(t0 * a[i, _ZERO + 1] + c[i, _ZERO + 1])
+            down = np.log(t0 * a[i, _ZERO - 1] + c[i, _ZERO - 1])
+            d = (up - down) / (GRID[_ZERO + 1] - GRID[_ZERO - 1])
+            d = d - d_theta * np.sum(w * d_theta * d) / np.sum(w * d_theta**2)
+            h[i] = np.sum(w * d**2)
+            g = w / mu0 * d
+            j[i] = g @ sigma @ g
+        return SectionEvidence(profile, theta, h, j, model)
+
+    def diagnose(self, window: list, false_alarm: float) -> FaultDiagnosis | None:
+        """The verdict over the sections' evidence ``window`` (oldest first)."""
+        window = [e for e in window if e is not None]
+        if not window:
+            return None
+        total = np.sum([e.profile for e in window], axis=0)  # (n_e, n_g)
+        h = np.sum([e.information for e in window], axis=0)
+        j = np.sum([e.score_variance for e in window], axis=0)
+        ratio = np.divide(j, h, out=np.ones_like(h), where=h > 0)  # sandwich J / H
+        z_level = scipy.stats.norm.ppf(0.5 + self.level / 2)
+        diagnosable = []
+        rows = []
+        for i, key in enumerate(self.elements):
+            x, curvature = _minimum(total[i])
+            variance = ratio[i] / curvature if curvature > 0 else np.inf
+            se = float(np.sqrt(variance + self.se_log.get(key, 0.0) ** 2))
+            gain = (total[i, _ZERO] - _value_at(total[i], x)) / max(ratio[i], 1e-12)
+            if np.sqrt(variance) < self.max_se:
+                diagnosable.append(key)
+            rows.append((key, x, se, gain))
+        usable = [r for r in rows if r[0] in diagnosable]
+        if not usable:
+            return FaultDiagnosis(
+                None, "", 1.0, 0.0, np.inf, 1.0, False, len(window), (), self.level
+            )
+        best = max(usable, key=lambda r: r[3])
+        p_values = [
+            float(scipy.stats.norm.sf((abs(x) - self.min_change) / se)) for _, x, se, _ in usable
+        ]
+        p_value = min(1.0, min(p_values) * len(self.elements))
+        key, x, se, _ = best
+        return FaultDiagnosis(
+            element=key,
+            label=parameter(key).label,
+            factor=float(np.exp(x)),
+            low=float(np.exp(x - z_level * se)),
+            high=float(np.exp(x + z_level * se)),
+            p_value=p_value,
+            flagged=bool(p_value < false_alarm),
+            sections=len(window),
+            diagnosable=tuple(diagnosable),
+            level=self.level,
+        )
+
+    def bands_under(self, evidence: SectionEvidence, diagnosis: FaultDiagnosis) -> dict:
+        """{channel: list of BandFit} of the section with the diagnosed factor applied."""
+        return evidence.model.bands_at(1.0, {diagnosis.element: diagnosis.factor})
+
+
+_VEHICLE_CHANNELS = (
+    "body_acc",
+    "body_front_acc",
+    "body_rear_acc",
+    "bogie1_acc",
+    "bogie2_acc",
+    "wheel1_acc",
+)
+
+
+def _profile(measured, dof, a, c, iterations: int = 30):
+    """theta and the negative log-likelihood with theta profiled, for each (element,
+    grid factor): Fisher scoring in ln theta, vectorised."""
+    w = 0.5 * dof
+    phi = np.log(
+        np.maximum(np.sum(w * (measured - c).clip(min=0), axis=-1) / np.sum(w * a, axis=-1), 1e-6)
+    )
+    for _ in range(iterations):
+        theta = np.exp(phi)[..., None]
+        mu = theta * a + c
+        d = theta * a / mu
+        score = np.sum(w * (measured / mu - 1.0) * d, axis=-1)
+        info = np.sum(w * d**2, axis=-1)
+        step = np.clip(score / np.maximum(info, 1e-300), -2.0, 2.0)
+        phi = phi + step
+        if np.max(np.abs(step)) < 1e-9:
+            break
+    theta = np.exp(phi)
+    mu = theta[..., None] * a + c
+    return theta, np.sum(w * (np.log(mu) + measured / mu), axis=-1)
+
+
+def _minimum(values: np.ndarray) -> tuple[float, float]:
+    """The ln factor at the minimum of a grid profile (parabola through the lowest point
+    and its neighbours; an edge minimum stays at the edge) and the curvature there."""
+    k = int(np.argmin(values))
+    k = min(max(k, 1), GRID.size - 2)
+    x = GRID[k - 1 : k + 2]
+    y = values[k - 1 : k + 2]
+    second, first, _ = np.polyfit(x, y, 2)
+    if second <= 0:
+        return float(GRID[int(np.argmin(values))]), 0.0
+    vertex = float(np.clip(-first / (2 * second), GRID[0], GRID[-1]))
+    return vertex, float(2 * second)
+
+
+def _value_at(values: np.ndarray, x: float) -> float:
+    """The profile at ln factor ``x`` (the local parabola)."""
+    k = min(max(int(np.argmin(np.abs(GRID - x))), 1), GRID.size - 2)
+    coefficients = np.polyfit(GRID[k - 1 : k + 2], values[k - 1 : k + 2], 2)
+    return float(np.polyval(coefficients, x))

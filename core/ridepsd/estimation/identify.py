@@ -1,0 +1,827 @@
+"""The vehicle learned from a reference run: its parameters, what the data cannot tell
+apart, and what the learned model still misses.
+
+**Model.** Section s, channel c, band b: the band mean P_scb is mu_scb chi²_nu / nu with
+(:mod:`~ridepsd.estimation.parametric`)
+
+    mu_scb(x, theta_s) = theta_s a_long,scb(x) + a_short,scb(x) + n_c,
+
+x the natural logarithms of the parameters' factors against the base model
+(:data:`~ridepsd.estimation.parametric.PARAMETERS`) and theta_s the section's roughness
+scale: known (a track-recording run: ``thetas``) or estimated with x (the roughness is a
+scale per section, the parameters change the spectra's shape and the channels' ratios).
+
+**Estimate.** The maximum of the Gamma log-likelihood sum (nu/2)(-ln mu - P/mu) over
+every band of every channel, plus a weak normal prior on x (standard deviation
+``prior_sd_log``: a vehicle within a factor of ~1.6 of its drawing) that keeps the
+directions the data do not see at the base; x bounded to ``factor_bounds``. Fisher
+scoring, derivatives in x by central differences (a parameter set costs ~8 ms).
+
+**Covariance.** The channels are driven by one irregularity, so their periodograms are
+not independent and the likelihood above counts the same randomness several times
+(a composite likelihood). Its covariance is the sandwich (H + P)^-1 (J + P) (H + P)^-1:
+H the likelihood's Fisher information, P the prior's precision, J = sum_s G_s^T Sigma_s
+G_s the variance of the score with the bands' covariance Sigma_s (Welch tables of the
+estimator; two channels on one bin grid fully coherent, on different grids the common
+band with the smaller of the two relative variances; :func:`section_covariance`).
+
+**Identifiability.** A parameter whose posterior variance is not below
+``identifiable_ratio`` times its prior variance is reported as not identifiable, with
+the best-determined product or ratio with one other parameter (a mass and the stiffness
+it rides on: only their ratio shapes a transmissibility). The modes the spectra show
+(:func:`ridepsd.model.vehicle.sprung_modes`) get their errors by the delta method.
+
+**Discrepancy.** What the identified model still misses, per channel: the residuals
+e = ln(P / mu) + v / 2 (v the band's sampling variance, relative) of the reference
+bands, and the random-effects variance tau_c² that makes sum e² / (v + tau²) equal its
+degrees of freedom (Paule-Mandel). Later sections carry tau_c² in every band
+(:attr:`~ridepsd.estimation.roughness.EstimatorOptions.discrepancy`): their intervals,
+class probabilities and vehicle tests. Assumed: the model error of a band is the same
+kind of error at every speed and section (exchangeable), independent between bands.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.optimize
+import scipy.stats
+
+from ridepsd.errors import IdentificationWarning
+from ridepsd.estimation.models import GainSource
+from ridepsd.estimation.parametric import (
+    PARAMETERS,
+    TRACK_KEYS,
+    SectionModel,
+    TransferGrid,
+    apply_factors,
+    parameter,
+)
+from ridepsd.estimation.roughness import EstimatorOptions, band_covariance
+from ridepsd.estimation.spectra import SectionOptions
+from ridepsd.model.params import ModelParameters, format_parameters
+from ridepsd.model.vehicle import SPRUNG_MODES, sprung_modes
+from ridepsd.results import pyplot
+
+__all__ = [
+    "IDENTIFICATION_SECTIONS",
+    "IdentificationError",
+    "IdentifyOptions",
+    "VehicleIdentification",
+    "identify_vehicle",
+    "section_covariance",
+]
+
+CHANNEL_NAMES = {
+    "body_acc": "car body",
+    "body_front_acc": "car body (front)",
+    "body_rear_acc": "car body (rear)",
+    "bogie1_acc": "bogie",
+    "bogie2_acc": "bogie 2",
+    "wheel1_acc": "axle box",
+}
+
+
+# How a reference run is cut: sections of 400 m and car-body segments of 100 m, so that
+# the car body's own modes (near 1 Hz) fall in its bands at the lower speeds (with 50 m
+# segments in 200 m sections its lowest band with two bins is above 2 Hz at 60 km/h).
+IDENTIFICATION_SECTIONS = SectionOptions(
+    section_length_m=400.0,
+    segment_length_m={"body_acc": 100.0, "bogie1_acc": 25.0, "bogie2_acc": 25.0},
+)
+
+
+class IdentificationError(ValueError):
+    """A reference run from which the vehicle cannot be identified (too short, no
+    channel, roughness unknown and not separable); the message says what is missing."""
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """How the vehicle is identified.
+
+    Attributes
+    ----------
+    parameters : tuple of str, optional
+        Keys of :data:`~ridepsd.estimation.parametric.PARAMETERS` to estimate; default:
+        every vehicle parameter, and the railpad and ballast stiffness when an axle-box
+        channel is measured.
+    prior_sd_log : float
+        Standard deviation of the prior of each ln factor (0.25: a factor 1.28, about
+        twice the spread of a fleet built to +-20 % tolerances).
+    factor_bounds : (float, float)
+        Physical range of every factor against the base.
+    identifiable_ratio : float
+        Posterior / prior variance below which a parameter counts as identified.
+    min_sections : int
+        Fewer reference sections are refused.
+    level : float
+        Confidence level of the reported intervals.
+    max_iterations : int
+    """
+
+    parameters: tuple | None = None
+    prior_sd_log: float = 0.25
+    factor_bounds: tuple = (0.25, 4.0)
+    identifiable_ratio: float = 0.25
+    min_sections: int = 3
+    level: float = 0.95
+    max_iterations: int = 60
+
+    def __post_init__(self):
+        if self.parameters is not None:
+            for key in self.parameters:
+                parameter(key)
+        if not self.prior_sd_log > 0:
+            raise ValueError(f"prior_sd_log = {self.prior_sd_log!r}: need > 0")
+        low, high = self.factor_bounds
+        if not 0 < low < 1 < high:
+            raise ValueError(f"factor_bounds = {self.factor_bounds!r}: need 0 < low < 1 < high")
+        if not 0 < self.identifiable_ratio < 1:
+            raise ValueError(f"identifiable_ratio = {self.identifiable_ratio!r}: need 0..1")
+        if not 0 < self.level < 1:
+            raise ValueError(f"level = {self.level!r}: need 0..1")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One identified quantity: value, its base value, the standard error of its
+    logarithm, its interval at the options' level, and whether the data identify it."""
+
+    name: str
+    label: str
+    value: float
+    base: float
+    se_log: float
+    low: float
+    high: float
+    identifiable: bool
+
+    @property
+    def factor(self) -> float:
+        return self.value / self.base
+
+    def to_dict(self) -> dict:
+        return {
+            "label": self.label,
+            "value": self.value,
+            "base": self.base,
+            "factor": self.factor,
+            "se_log": self.se_log,
+            "interval": [self.low, self.high],
+            "identifiable": self.identifiable,
+        }
+
+
+@dataclass(frozen=True)
+class VehicleIdentification:
+    """What a reference run says about the vehicle.
+
+    Attributes
+    ----------
+    base, params : ModelParameters
+        The model the run was compared with, and the identified one (every estimated
+        parameter at its estimate; the unidentified ones at their posterior mean, which
+        reproduces the combination the data fixed).
+    parameters : dict of str -> Estimate
+        Per estimated parameter (key of :data:`PARAMETERS`).
+    combinations : tuple of Estimate
+        For each parameter not identified alone, the best-determined product or ratio
+        with another one.
+    modes : dict of str -> (Estimate, Estimate)
+        :data:`~ridepsd.model.vehicle.SPRUNG_MODES` -> (frequency in Hz, damping ratio).
+    covariance : ndarray (n, n)
+        Of the ln factors, in the order of :attr:`parameters`.
+    discrepancy : dict of str -> float
+        Per channel tau_c, the model's error per band (ln scale) after identification.
+    thetas : ndarray (n_sections,)
+        The sections' roughness scales (given, or estimated).
+    change_se_log : dict of str -> float
+        Per parameter the standard error of its ln value with every other parameter
+        held (sqrt(J_ii) / H_ii): how well the reference pins a change of that one
+        element, which is what a later fault window is compared with (a parameter not
+        identifiable alone, like a stiffness whose mass is unknown, can still be pinned
+        against the rest of the identified car).
+    messages : tuple of str
+        What the data cannot identify, in words.
+    sensors : str
+        Channels and frequency ranges the identification used.
+    residuals : dict
+        Per channel: band centres (Hz), and per section the measured, identified and
+        base band means (for :meth:`plot`).
+    iterations : int
+    """
+
+    base: ModelParameters
+    params: ModelParameters
+    parameters: dict
+    combinations: tuple
+    modes: dict
+    covariance: np.ndarray
+    discrepancy: dict
+    thetas: np.ndarray
+    change_se_log: dict
+    messages: tuple
+    sensors: str
+    residuals: dict = field(repr=False, compare=False)
+    iterations: int = 0
+
+    def estimator_options(self, options: EstimatorOptions | None = None) -> EstimatorOptions:
+        """``options`` carrying this identification's model discrepancy."""
+        options = options or EstimatorOptions()
+        return dataclasses.replace(options, discrepancy=dict(self.discrepancy))
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "sensors": self.sensors,
+            "parameters": {k: e.to_dict() for k, e in self.parameters.items()},
+            "combinations": [e.to_dict() | {"name": e.name} for e in self.combinations],
+            "modes": {
+                name: {"frequency_hz": f.to_dict(), "damping_ratio": z.to_dict()}
+                for name, (f, z) in self.modes.items()
+            },
+            "discrepancy_ln": dict(self.discrepancy),
+            "thetas": self.thetas.tolist(),
+            "not_identifiable": list(self.messages),
+            "iterations": self.iterations,
+        }
+
+    def identification_table(self) -> dict:
+        """The ``[identification]`` table of the parameter file (what the fault
+        diagnosis and the estimator read back): per parameter its factor against the
+        base, ln standard error and identifiability, and the discrepancy per channel."""
+        return {
+            "sensors": self.sensors,
+            "parameters": {
+                k: {
+                    "factor": e.factor,
+                    "se_log": e.se_log,
+                    "change_se_log": self.change_se_log[k],
+                    "identifiable": e.identifiable,
+                }
+                for k, e in self.parameters.items()
+            },
+            "discrepancy": dict(self.discrepancy),
+            "not_identifiable": list(self.messages),
+        }
+
+    def write(self, out_dir) -> list[Path]:
+        """``params.toml`` (the identified vehicle, for ``--params``), ``identification.json``
+        and ``identification.png`` in ``out_dir``; returns the paths."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        toml = out / "params.toml"
+        toml.write_text(
+            format_parameters(
+                self.params,
+                header="Identified from a reference run by ridepsd identify.",
+                identification=self.identification_table(),
+            )
+        )
+        summary = out / "identification.json"
+        summary.write_text(json.dumps(self.to_dict(), indent=1))
+        figure = out / "identification.png"
+        self.plot(figure)
+        return [toml, summary, figure]
+
+    def lines(self) -> list[str]:
+        """Human-readable summary lines."""
+        out = [f"identified from {self.sensors}:"]
+        for e in self.parameters.values():
+            text = (
+                f"  {e.label:24s} {e.factor:6.3f} x base [{e.low / e.base:.3f}, "
+                f"{e.high / e.base:.3f}]"
+                if e.identifiable
+                else f"  {e.label:24s} not identifiable"
+            )
+            out.append(text)
+        for e in self.combinations:
+            out.append(
+                f"  {e.label:24s} {e.factor:6.3f} x base [{e.low / e.base:.3f}, "
+                f"{e.high / e.base:.3f}]" + ("" if e.identifiable else " (not identifiable)")
+            )
+        for name, (f, z) in self.modes.items():
+            mark = "" if f.identifiable and z.identifiable else " (partly not identifiable)"
+            out.append(
+                f"  {name.replace('_', ' '):24s} {f.value:6.3f} Hz (base {f.base:.3f}), "
+                f"damping ratio {z.value:.3f} (base {z.base:.3f}){mark}"
+            )
+        out.append(
+            "  model discrepancy per band: "
+            + ", ".join(f"{c} {10 / np.log(10) * t:.2f} dB" for c, t in self.discrepancy.items())
+        )
+        out += [f"  {m}" for m in self.messages]
+        return out
+
+    def plot(self, path=None):
+        """Per channel: measured band spectra of every reference section against the
+        identified and the base model (means over the sections at the measured
+        roughness), and the residuals in dB."""
+        plt = pyplot(headless=path is not None)
+        names = list(self.residuals)
+        fig, axes = plt.subplots(
+            2,
+            max(len(names), 1),
+            figsize=(4.4 * max(len(names), 1), 6.2),
+            squeeze=False,
+            gridspec_kw={"height_ratios": [3, 1.4]},
+        )
+        for k, name in enumerate(names):
+            top, bottom = axes[0, k], axes[1, k]
+            data = self.residuals[name]
+            for i, (centre, measured, fitted, base) in enumerate(data):
+                top.plot(
+                    centre, measured, ".", color="0.5", ms=3, label="measured" if i == 0 else None
+                )
+                top.plot(
+                    centre, fitted, "-", color="C0", lw=0.8, label="identified" if i == 0 else None
+                )
+                top.plot(
+                    centre, base, "--", color="C3", lw=0.8, label="base model" if i == 0 else None
+                )
+                bottom.plot(centre, 10 * np.log10(measured / fitted), ".", color="C0", ms=3)
+                bottom.plot(centre, 10 * np.log10(measured / base), "x", color="C3", ms=3)
+            for ax in (top, bottom):
+                ax.set_xscale("log")
+                ax.grid(True, which="both", alpha=0.3)
+            top.set_yscale("log")
+            top.set_title(CHANNEL_NAMES.get(name, name), fontsize=9)
+            bottom.axhline(0.0, color="k", lw=0.6)
+            bottom.set_xlabel("band centre (Hz)")
+            bottom.set_ylabel("measured / model (dB)")
+        axes[0, 0].set_ylabel("band PSD ((m/s²)²/Hz)")
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle("reference run: measured vs identified (o) and base (x) model", fontsize=10)
+        fig.tight_layout()
+        if path is not None:
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+        return fig
+
+
+def _default_keys(channels) -> tuple:
+    wheel = any(c.startswith("wheel") for c in channels)
+    return tuple(p.key for p in PARAMETERS if wheel or p.key not in TRACK_KEYS)
+
+
+def section_covariance(model: SectionModel, theta: float, mu: dict) -> np.ndarray:
+    """Covariance (N, N) of every band mean of ``model``'s section (channels in order),
+    at roughness scale ``theta`` and band means ``mu`` ({channel: (n_b,)}).
+
+    The estimator's Welch tables at the base give each channel's covariance and, on one
+    bin grid, the cross-channel one (fully coherent); two channels on different grids
+    share the common band's smaller relative variance (one irregularity seen through two
+    windows). Scaled to ``mu`` by the ratio of the band means to the base's."""
+    bands, base_mu, scale, grids, centres = [], [], [], [], []
+    for name, c in model.channels.items():
+        bands += list(c.bands)
+        base = theta * c.base_long + c.base_short + c.noise
+        base_mu.append(base)
+        scale.append(mu[name] / base)
+        spectrum = c.bands[0].covariance.spectrum
+        grids += [(spectrum.nperseg, spectrum.sample_rate_hz)] * len(c.bands)
+        centres += [round(b.centre_hz, 6) for b in c.bands]
+    base_mu = np.concatenate(base_mu)
+    cov = band_covariance(bands, theta)
+    relative = np.diag(cov) / base_mu**2
+    n = len(bands)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if grids[i] != grids[j] and centres[i] == centres[j]:
+                value = min(relative[i], relative[j]) * base_mu[i] * base_mu[j]
+                cov[i, j] = cov[j, i] = value
+    r = np.concatenate(scale)
+    return cov * np.outer(r, r)
+
+
+@dataclass
+class _Problem:
+    """The flat band arrays of a reference run and how to evaluate them."""
+
+    models: list
+    keys: tuple
+    known: list  # per section: theta or None
+    unknown: list  # positions of the sections whose theta is estimated
+
+    def __post_init__(self):
+        self.measured = np.concatenate(
+            [c.measured for m in self.models for c in m.channels.values()]
+        )
+        self.dof = np.concatenate([c.dof for m in self.models for c in m.channels.values()])
+        self.section_of = np.concatenate(
+            [
+                np.full(c.measured.size, s)
+                for s, m in enumerate(self.models)
+                for c in m.channels.values()
+            ]
+        )
+
+    def thetas(self, phi: np.ndarray) -> list:
+        out = list(self.known)
+        for k, s in enumerate(self.unknown):
+            out[s] = float(np.exp(phi[k]))
+        return out
+
+    def evaluate(self, x: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        factors = dict(zip(self.keys, np.exp(x), strict=True))
+        mu, long = [], []
+        for model, theta in zip(self.models, self.thetas(phi), strict=True):
+            for m, ml in model.expected(theta, factors).values():
+                mu.append(m)
+                long.append(ml)
+        return np.concatenate(mu), np.concatenate(long)
+
+    def derivatives(self, x, phi, mu, long, step=0.01) -> np.ndarray:
+        """d ln mu / d (x, phi): (N, n_x + n_phi)."""
+        columns = []
+        for i in range(x.size):
+            up, down = x.copy(), x.copy()
+            up[i] += step
+            down[i] -= step
+            columns.append(
+                (np.log(self.evaluate(up, phi)[0]) - np.log(self.evaluate(down, phi)[0]))
+                / (2 * step)
+            )
+        for s in self.unknown:
+            columns.append(np.where(self.section_of == s, long / mu, 0.0))
+        return np.column_stack(columns) if columns else np.zeros((mu.size, 0))
+
+
+def _nll(problem: _Problem, x, phi, precision) -> float:
+    mu, _ = problem.evaluate(x, phi)
+    if np.any(~(mu > 0)):
+        return np.inf
+    return float(
+        np.sum(0.5 * problem.dof * (np.log(mu) + problem.measured / mu)) + 0.5 * x @ (precision * x)
+    )
+
+
+def _fit(problem: _Problem, options: IdentifyOptions):
+    n_x, n_phi = len(problem.keys), len(problem.unknown)
+    precision = np.full(n_x, 1.0 / options.prior_sd_log**2)
+    bounds = np.log(options.factor_bounds)
+    x = np.zeros(n_x)
+    phi = np.zeros(n_phi)
+    # start each unknown roughness at its moment estimate with the base model
+    if n_phi:
+        mu, long = problem.evaluate(x, phi)
+        for k, s in enumerate(problem.unknown):
+            inside = problem.section_of == s
+            ratio = np.sum(problem.dof[inside] * (problem.measured[inside] - (mu - long)[inside]))
+            phi[k] = np.log(max(ratio / np.sum(problem.dof[inside] * long[inside]), 1e-3))
+    value = _nll(problem, x, phi, precision)
+    iterations = 0
+    for iterations in range(1, options.max_iterations + 1):
+        mu, long = problem.evaluate(x, phi)
+        d = problem.derivatives(x, phi, mu, long)
+        w = 0.5 * problem.dof
+        gradient = d.T @ (w * (1.0 - problem.measured / mu))
+        gradient[:n_x] += precision * x
+        info = (d * w[:, None]).T @ d
+        info[np.arange(n_x), np.arange(n_x)] += precision
+        step = -np.linalg.solve(info, gradient)
+        step = np.clip(step, -0.5, 0.5)
+        improved = False
+        for _ in range(12):
+            new_x = np.clip(x + step[:n_x], *bounds)
+            new_phi = phi + step[n_x:]
+            new_value = _nll(problem, new_x, new_phi, precision)
+            if new_value <= value + 1e-9:
+                improved = True
+                break
+            step *= 0.5
+        if not improved:
+            break
+        change = max(
+            np.max(np.abs(new_x - x), initial=0.0), np.max(np.abs(new_phi - phi), initial=0.0)
+        )
+        x, phi, value = new_x, new_phi, new_value
+        if change < 1e-5:
+            break
+    return x, phi, precision, iterations
+
+
+def _sandwich(problem: _Problem, x, phi, precision):
+    """(H + P)^-1 (J + P) (H + P)^-1 over (x, phi), and the flat mu, d ln mu."""
+    n_x = x.size
+    mu, long = problem.evaluate(x, phi)
+    d = problem.derivatives(x, phi, mu, long)
+    w = 0.5 * problem.dof
+    h = (d * w[:, None]).T @ d
+    j = np.zeros_like(h)
+    factors = dict(zip(problem.keys, np.exp(x), strict=True))
+    thetas = problem.thetas(phi)
+    for s, model in enumerate(problem.models):
+        inside = problem.section_of == s
+        expected = model.expected(thetas[s], factors)
+        sigma = section_covariance(model, thetas[s], {n: e[0] for n, e in expected.items()})
+        g = d[inside] * (w[inside] / mu[inside])[:, None]
+        j += g.T @ sigma @ g
+    prior = np.zeros_like(h)
+    prior[np.arange(n_x), np.arange(n_x)] = precision
+    inverse = np.linalg.pinv(h + prior)
+    covariance = inverse @ (j + prior) @ inverse
+    # one parameter moved with the others held: sqrt(J_ii) / H_ii (what a later window
+    # compares a single element's change with)
+    diagonal = np.diag(h)[:n_x]
+    change = np.sqrt(np.diag(j)[:n_x]) / np.where(diagonal > 0, diagonal, np.nan)
+    return covariance, change, mu
+
+
+def _estimate(name, label, value, base, se_log, z, identifiable) -> Estimate:
+    return Estimate(
+        name=name,
+        label=label,
+        value=float(value),
+        base=float(base),
+        se_log=float(se_log),
+        low=float(value * np.exp(-z * se_log)),
+        high=float(value * np.exp(z * se_log)),
+        identifiable=bool(identifiable),
+    )
+
+
+def _mode_values(params: ModelParameters) -> np.ndarray:
+    modes = sprung_modes(params.vehicle)
+    return np.log(np.array([v for name in SPRUNG_MODES for v in modes[name]]))
+
+
+def _sensors(models) -> str:
+    ranges: dict[str, list[float]] = {}
+    for model in models:
+        for name, c in model.channels.items():
+            low = min(b.lower_hz for b in c.bands)
+            high = max(b.upper_hz for b in c.bands)
+            got = ranges.setdefault(name, [low, high])
+            got[0], got[1] = min(got[0], low), max(got[1], high)
+    return " + ".join(
+        f"{CHANNEL_NAMES.get(n, n)} {lo:.2g}-{hi:.3g} Hz" for n, (lo, hi) in ranges.items()
+    )
+
+
+def identify_vehicle(
+    sections,
+    gains: GainSource,
+    params: ModelParameters,
+    *,
+    thetas=None,
+    estimator: EstimatorOptions | None = None,
+    options: IdentifyOptions | None = None,
+) -> VehicleIdentification:
+    """The vehicle's parameters from the Welch spectra of a reference run.
+
+    Parameters
+    ----------
+    sections : list of SectionSpectra
+        The reference run (:func:`ridepsd.estimation.spectra.section_spectra`).
+    gains : callable
+        Gain source of the base model (``params``), e.g.
+        :func:`ridepsd.estimation.models.moving_gains`.
+    params : ModelParameters
+        The base model (the vehicle's drawing).
+    thetas : sequence of float or None, optional
+        Per section its known roughness scale A_v / A_v(configured), or None where
+        unknown; None for all: the roughness is estimated with the parameters.
+    estimator : EstimatorOptions, optional
+        Spectrum, noise floors and band limits (as the estimator's); bands of a single
+        bin are used here (``min_bins = 1``: the car body's lowest bands).
+    options : IdentifyOptions, optional
+
+    Returns
+    -------
+    VehicleIdentification
+
+    Raises
+    ------
+    IdentificationError
+        Too few sections, no usable channel, or unknown roughness that the data cannot
+        separate from the vehicle.
+
+    Examples
+    --------
+    A vehicle whose secondary damper is 30 % softer than its drawing, two speeds of a
+    synthetic reference run with the roughness known:
+
+    >>> from ridepsd import monitor_parameters
+    >>> from ridepsd.estimation.models import fixed_gains
+    >>> from ridepsd.estimation.parametric import apply_factors
+    >>> from ridepsd.estimation.spectra import section_spectra
+    >>> from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthesize_route
+    >>> base = monitor_parameters()
+    >>> car = apply_factors(base, {"secondary_damping": 0.7})
+    >>> route = [RouteSection(20.0, 1.0)] * 4 + [RouteSection(40.0, 1.0)] * 4
+    >>> channels = ("body_acc", "bogie1_acc")
+    >>> record, truth = synthesize_route(route, fixed_gains(car), channels=channels,
+    ...                                  noise_psd=DEFAULT_NOISE_PSD, seed=3)
+    >>> estimator = EstimatorOptions(noise_psd=DEFAULT_NOISE_PSD)
+    >>> found = identify_vehicle(section_spectra(record), fixed_gains(base), base,
+    ...                          thetas=truth.theta, estimator=estimator)
+    >>> damping = found.parameters["secondary_damping"]
+    >>> damping.identifiable, bool(damping.low / damping.base < 0.7 < damping.high / damping.base)
+    (True, True)
+    """
+    options = options or IdentifyOptions()
+    estimator = dataclasses.replace(estimator or EstimatorOptions(), min_bins=1)
+    sections = [s for s in sections if s.spectra]
+    if len(sections) < options.min_sections:
+        raise IdentificationError(
+            f"reference run too short: {len(sections)} usable section(s), need at least "
+            f"{options.min_sections}"
+        )
+    thetas = [None] * len(sections) if thetas is None else list(thetas)
+    if len(thetas) != len(sections):
+        raise IdentificationError(
+            f"{len(thetas)} roughness values for {len(sections)} reference sections"
+        )
+    for t in thetas:
+        if t is not None and not (np.isfinite(t) and t > 0):
+            raise IdentificationError(f"reference roughness scale {t!r}: need a finite value > 0")
+    channels = sorted({name for s in sections for name in s.spectra})
+    vehicle_channels = tuple(c for c in channels if c in CHANNEL_NAMES)
+    if not vehicle_channels:
+        raise IdentificationError(
+            f"no vehicle channel in the reference run (got {channels or 'none'}); "
+            f"need some of {', '.join(CHANNEL_NAMES)}"
+        )
+    keys = tuple(options.parameters or _default_keys(vehicle_channels))
+    transfer = TransferGrid(params, vehicle_channels)
+    models, known = [], []
+    for section, theta in zip(sections, thetas, strict=True):
+        model = SectionModel(section, gains, transfer, estimator, params)
+        if model.channels:
+            models.append(model)
+            known.append(theta)
+    if len(models) < options.min_sections:
+        raise IdentificationError(
+            f"reference run too short: {len(models)} section(s) with usable bands, need at "
+            f"least {options.min_sections}"
+        )
+    _warn_thin(models, vehicle_channels)
+    unknown = [s for s, t in enumerate(known) if t is None]
+    problem = _Problem(models, keys, known, unknown)
+    x, phi, precision, iterations = _fit(problem, options)
+    covariance, change, mu = _sandwich(problem, x, phi, precision)
+    n_x = len(keys)
+    if unknown:
+        se_phi = np.sqrt(np.diag(covariance)[n_x:])
+        if np.any(~np.isfinite(se_phi)) or np.max(se_phi) > 1.0:
+            raise IdentificationError(
+                "the reference roughness is unknown and cannot be told from the vehicle with "
+                f"these channels ({', '.join(vehicle_channels)}): give the known A_v of some "
+                "sections (--reference SECTION:A_V) or add a channel"
+            )
+    return _result(problem, x, phi, covariance, change, mu, params, options, iterations)
+
+
+def _warn_thin(models, channels) -> None:
+    speeds = np.array([m.section.speed_mps for m in models])
+    if np.ptp(speeds) < 0.1 * speeds.mean():
+        warnings.warn(
+            f"reference run at one speed only ({speeds.mean() * 3.6:.0f} km/h): the "
+            "wheelbase filtering cannot be told from the suspension; more parameters will "
+            "read as not identifiable",
+            IdentificationWarning,
+            stacklevel=3,
+        )
+    for name in channels:
+        present = sum(name in m.channels for m in models)
+        if present < 0.5 * len(models):
+            warnings.warn(
+                f"channel {name} usable in {present} of {len(models)} reference sections "
+                "(missing, saturated or stalled elsewhere)",
+                IdentificationWarning,
+                stacklevel=3,
+            )
+
+
+def _result(problem, x, phi, covariance, change, mu, params, options, iterations):
+    keys = problem.keys
+    n_x = len(keys)
+    z = scipy.stats.norm.ppf(0.5 + options.level / 2)
+    prior_var = options.prior_sd_log**2
+    cov_x = covariance[:n_x, :n_x]
+    identified = apply_factors(params, dict(zip(keys, np.exp(x), strict=True)))
+    estimates, messages = {}, []
+    sensors = _sensors(problem.models)
+    for i, key in enumerate(keys):
+        p = parameter(key)
+        se = float(np.sqrt(max(cov_x[i, i], 0.0)))
+        ok = cov_x[i, i] < options.identifiable_ratio * prior_var
+        base = getattr(getattr(params, p.group), p.attr)
+        estimates[key] = _estimate(key, p.label, base * np.exp(x[i]), base, se, z, ok)
+    combinations = []
+    for i, key in enumerate(keys):
+        if estimates[key].identifiable:
+            continue
+        best = None
+        for j, other in enumerate(keys):
+            if j == i:
+                continue
+            for sign in (+1.0, -1.0):
+                variance = cov_x[i, i] + cov_x[j, j] + 2 * sign * cov_x[i, j]
+                if best is None or variance < best[0]:
+                    best = (variance, j, sign)
+        label = parameter(key).label
+        if best is None:
+            messages.append(f"{label} not identifiable from {sensors}")
+            continue
+        variance, j, sign = best
+        other = parameter(keys[j]).label
+        name = f"{key}*{keys[j]}" if sign > 0 else f"{key}/{keys[j]}"
+        text = f"{label} x {other}" if sign > 0 else f"{label} / {other}"
+        ok = variance < options.identifiable_ratio * prior_var * 2
+        value = float(np.exp(x[i] + sign * x[j]))
+        combinations.append(_estimate(name, text, value, 1.0, np.sqrt(max(variance, 0)), z, ok))
+        messages.append(
+            f"{label} not identifiable from {sensors}"
+            + (f"; only {text} is ({value:.3f} x base)" if ok else "")
+        )
+    # modes: delta method in ln space
+    base_modes = _mode_values(params)
+    fitted_modes = _mode_values(identified)
+    jac = np.zeros((base_modes.size, n_x))
+    for i in range(n_x):
+        up, down = x.copy(), x.copy()
+        up[i] += 0.01
+        down[i] -= 0.01
+        plus = _mode_values(apply_factors(params, dict(zip(keys, np.exp(up), strict=True))))
+        minus = _mode_values(apply_factors(params, dict(zip(keys, np.exp(down), strict=True))))
+        jac[:, i] = (plus - minus) / 0.02
+    mode_cov = jac @ cov_x @ jac.T
+    mode_prior = jac @ (np.eye(n_x) * prior_var) @ jac.T
+    modes = {}
+    for k, name in enumerate(SPRUNG_MODES):
+        pair = []
+        for q, quantity in enumerate(("frequency", "damping ratio")):
+            row = 2 * k + q
+            var, pv = mode_cov[row, row], mode_prior[row, row]
+            ok = pv > 0 and var < options.identifiable_ratio * pv
+            pair.append(
+                _estimate(
+                    f"{name}_{quantity.replace(' ', '_')}",
+                    f"{name.replace('_', ' ')} {quantity}",
+                    np.exp(fitted_modes[row]),
+                    np.exp(base_modes[row]),
+                    np.sqrt(max(var, 0.0)),
+                    z,
+                    ok,
+                )
+            )
+        modes[name] = tuple(pair)
+    discrepancy, residuals = _discrepancy(problem, x, phi, mu, n_x + len(problem.unknown))
+    thetas = np.array(problem.thetas(phi), dtype=float)
+    return VehicleIdentification(
+        base=params,
+        params=identified,
+        parameters=estimates,
+        combinations=tuple(combinations),
+        modes=modes,
+        covariance=cov_x,
+        discrepancy=discrepancy,
+        thetas=thetas,
+        change_se_log=dict(zip(keys, np.nan_to_num(change, nan=np.inf).tolist(), strict=True)),
+        messages=tuple(messages),
+        sensors=sensors,
+        residuals=residuals,
+        iterations=iterations,
+    )
+
+
+def _discrepancy(problem, x, phi, mu, n_free):
+    """Per channel tau (Paule-Mandel on the reference residuals) and the plot data."""
+    factors = dict(zip(problem.keys, np.exp(x), strict=True))
+    thetas = problem.thetas(phi)
+    by_channel: dict[str, list] = {}
+    residuals: dict[str, list] = {}
+    total = problem.measured.size
+    for model, theta in zip(problem.models, thetas, strict=True):
+        expected = model.expected(theta, factors)
+        base = model.expected(theta, {})
+        sigma = section_covariance(model, theta, {n: e[0] for n, e in expected.items()})
+        relative = np.diag(sigma) / np.concatenate([e[0] for e in expected.values()]) ** 2
+        start = 0
+        for name, c in model.channels.items():
+            m = expected[name][0]
+            v = relative[start : start + m.size]
+            start += m.size
+            e = np.log(c.measured / m) + 0.5 * v
+            by_channel.setdefault(name, []).append((e, v))
+            residuals.setdefault(name, []).append((c.centre_hz, c.measured, m, base[name][0]))
+    discrepancy = {}
+    for name, pieces in by_channel.items():
+        e = np.concatenate([p[0] for p in pieces])
+        v = np.concatenate([p[1] for p in pieces])
+        dof = max(e.size * (1.0 - n_free / total), 1.0)
+
+        def excess(tau2, e=e, v=v, dof=dof):
+            return float(np.sum(e**2 / (v + tau2)) - dof)
+
+        tau2 = 0.0 if excess(0.0) <= 0 else scipy.optimize.brentq(excess, 0.0, 10.0)
+        discrepancy[name] = float(np.sqrt(tau2))
+    return discrepancy, residuals
