@@ -46,9 +46,7 @@ def random_vehicle(seed: int, spread: float = 0.2) -> dict:
 def reference_run(car, channels, *, length_m, speeds_kmh, seed):
     """A reference record of ``car`` (ModelParameters) and its per-section truth."""
     rng = np.random.default_rng(1000 + seed)
-    per_speed = max(
-        int(round(length_m / len(speeds_kmh) / IDENTIFICATION_SECTIONS.section_length_m)), 1
-    )
+    per_speed = max(round(length_m / len(speeds_kmh) / IDENTIFICATION_SECTIONS.section_length_m), 1)
     route = [
         RouteSection(v / 3.6, float(np.exp(rng.uniform(np.log(0.3), np.log(3.0)))))
         for v in speeds_kmh

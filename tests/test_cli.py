@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ridepsd.app.cli import main
@@ -183,16 +184,43 @@ def test_ridepsd_bag_reaches_the_ros_package_bag_tools(tmp_path, capsys):
     assert main(["bag", "generate", str(tmp_path), "--bags", "run_b"]) == 2
 
 
+def _samples(messages):
+    from ridepsd_ros.bags import TYPESTORE
+
+    out = []
+    for topic, msgtype, stamp, raw in messages:
+        message = TYPESTORE.deserialize_cdr(raw, msgtype)
+        if msgtype.endswith("Imu"):
+            values = [message.linear_acceleration.z]
+        elif msgtype.endswith("LaserScan"):
+            values = list(message.ranges)
+        else:
+            values = [message.data]
+        out.append((topic, msgtype, stamp, np.asarray(values, dtype=float)))
+    return out
+
+
 def test_the_committed_measured_bag_is_what_the_generator_writes(tmp_path):
     pytest.importorskip("rosbags")
     from ridepsd_ros.bags import read_messages
     from ridepsd_ros.measured_bags import write_measured_demo_bags
 
-    # seeded: the committed bag is what it writes, message for message (the damper bag is
-    # the same code with another seed and damping; regenerating it too costs 10 s more)
+    # seeded: the committed bag is what it writes, message for message: the same topics,
+    # types, stamps and truth; the samples to 1e-6 of the channel's largest value (they
+    # come through the harmonic solver, whose last bits follow the machine's BLAS kernels:
+    # another CPU moved them by 1e-9 relative). The damper bag is the same code with
+    # another seed and damping; regenerating it too costs 10 s more.
     (path,) = write_measured_demo_bags(tmp_path, names=("measured_healthy",))
     committed = Path(__file__).resolve().parent.parent / "bags" / "measured_healthy"
-    assert read_messages(path).messages == read_messages(committed).messages
+    fresh, stored = (
+        _samples(read_messages(path).messages),
+        _samples(read_messages(committed).messages),
+    )
+    assert [m[:3] for m in fresh] == [m[:3] for m in stored]
+    for topic in {m[0] for m in stored}:
+        a = np.concatenate([m[3] for m in fresh if m[0] == topic])
+        b = np.concatenate([m[3] for m in stored if m[0] == topic])
+        assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(b)), topic
     assert (path / "truth.json").read_text() == (committed / "truth.json").read_text()
 
 

@@ -16,6 +16,9 @@ import sys
 from pathlib import Path
 
 from ridepsd.errors import route_warnings
+from ridepsd.estimation.diagnosis import learned_options
+from ridepsd.estimation.roughness import EstimatorOptions
+from ridepsd.model.params import ParameterError, load_parameters, read_identification
 from ridepsd.model.spectra import check_spectrum_family
 from ridepsd.online.predictor import DEFAULT_SPEEDS
 from ridepsd.progress import ProgressBar
@@ -46,6 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     analyze.add_argument("in_bag")
     analyze.add_argument("--out", required=True, help="output bag (must not exist)")
     analyze.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    analyze.add_argument(
+        "--params",
+        help="parameter file (TOML; an identified vehicle from 'ridepsd identify' brings its "
+        "discrepancy and fault reference); default: monitor parameters",
+    )
     many = commands.add_parser(
         "analyze-many", help="analyse every bag matching a glob on Dask (fleet extra)"
     )
@@ -99,10 +107,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"ridepsd-bag: warning: {inputs.damage}", file=sys.stderr)
         if Path(args.out).exists():
             raise BagError(f"{args.out} exists; choose another output path")
-        predictor = Predictor(
-            config=config,
-            cache_dir=args.cache_dir,
-        )
+        params = load_parameters(args.params) if args.params else None
+        predictor = Predictor(params, config=config, cache_dir=args.cache_dir)
         problem = predictor.check_cache()
         if problem:
             raise BagError(f"{problem}; give a writable folder with --cache-dir")
@@ -111,7 +117,10 @@ def main(argv: list[str] | None = None) -> int:
         if measured:  # the predictor must give what the sensors measure
             from ridepsd.online.observer import Observation
 
-            settings = observer_settings(measured)
+            estimator = learned_options(
+                read_identification(args.params) if args.params else None, EstimatorOptions()
+            )
+            settings = observer_settings(measured, estimator=estimator)
             gains = gain_source(predictor, measured)
             observation = Observation(settings, gains, predictor.params)
         with ProgressBar(0, "precompute", "speeds") as bar:
@@ -134,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             print(estimate_summary(analysis, args.in_bag))
         print("wrote " + ", ".join(str(w) for w in written))
         return 0
-    except (BagError, ValueError, OSError) as error:
+    except (BagError, ParameterError, ValueError, OSError) as error:
         print(f"ridepsd-bag: error: {error}", file=sys.stderr)
         return 2
 

@@ -43,6 +43,7 @@ __all__ = [
     "BagError",
     "BagInputs",
     "BagMessages",
+    "all_events",
     "analyze_bag",
     "read_inputs",
     "read_messages",
@@ -306,7 +307,7 @@ def read_inputs(path: str | Path, speed_topic="/speed", class_topic="/track_clas
     return BagInputs(path, events, bag.damage)
 
 
-def _all_events(path: Path, speed_topic: str, class_topic: str, measured: dict) -> list:
+def all_events(path: Path, speed_topic: str, class_topic: str, measured: dict) -> list:
     """Speed, class and measured messages of a bag in bag order: (stamp ns, kind, value),
     the measured value being (MeasuredInput, decoded message)."""
     by_topic = {spec.topic: spec for spec in measured.values()}
@@ -353,7 +354,7 @@ def analyze_bag(
     events = inputs.events
     measured = measured if observation is not None else None
     if measured:
-        events = _all_events(in_bag, speed_topic, class_topic, measured)
+        events = all_events(in_bag, speed_topic, class_topic, measured)
     settings = settings or MonitorSettings(
         grid_mps=(float(predictor.speeds_mps[0]), float(predictor.speeds_mps[-1]))
     )

@@ -40,6 +40,7 @@ from ridepsd.online.observer import ObserverSettings, StreamSpec
 from .topics import (
     BAND_COLUMNS,
     DEVIATION_COLUMNS,
+    FAULT_ELEMENTS,
     FAULT_KEYS,
     ROUGHNESS_KEYS,
     deviation_topic,
@@ -271,15 +272,19 @@ def section_arrays(
         [("track roughness: " + ",".join(ROUGHNESS_KEYS), len(ROUGHNESS_KEYS))],
         np.array(roughness, dtype=float),
     )
+    d = estimate.diagnosis
+    named = estimate.fault and d is not None and d.element is not None
     fault = [
         s.index,
         float(estimate.fault),
         estimate.fault_p_value,
         len(estimate.excluded_channels),
         estimate.fault_sections,
+        FAULT_ELEMENTS.index(d.element) + 1 if named else 0,
+        d.factor if named else np.nan,
+        d.low if named else np.nan,
+        d.high if named else np.nan,
     ]
-    out[fault_topic(node_name)] = (
-        [("vehicle fault: " + ",".join(FAULT_KEYS), len(FAULT_KEYS))],
-        np.array(fault, dtype=float),
-    )
+    label = f"vehicle fault: {','.join(FAULT_KEYS)} (element 1..: {','.join(FAULT_ELEMENTS)})"
+    out[fault_topic(node_name)] = ([(label, len(FAULT_KEYS))], np.array(fault, dtype=float))
     return out

@@ -52,12 +52,13 @@ from sensor_msgs.msg import Imu, LaserScan
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ridepsd.errors import NotPreparedError, route_warnings
+from ridepsd.estimation.diagnosis import learned_options
 from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.spectra import SectionOptions
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 from ridepsd.indicators.ride import COMFORT_TOPICS, IndicatorSettings
 from ridepsd.model.channels import CHANNELS, PREDICTED_CHANNELS
-from ridepsd.model.params import load_parameters, monitor_parameters
+from ridepsd.model.params import load_parameters, monitor_parameters, read_identification
 from ridepsd.model.spectra import check_spectrum_family, spectrum_for_class
 from ridepsd.online.monitor import Monitor, MonitorSettings
 from ridepsd.online.observer import Observation
@@ -339,10 +340,15 @@ class RideMonitorNode(Node):
         if not self.measured_inputs:
             return None
         gains = gain_source(self.predictor, self.measured_inputs)  # ValueError: refused
+        path = self.get_parameter("params_file").value
+        estimator = learned_options(
+            read_identification(path) if path else None,
+            EstimatorOptions(spectrum=self.get_parameter("reference_spectrum").value),
+        )
         settings = observer_settings(
             self.measured_inputs,
             sections=SectionOptions(section_length_m=self.get_parameter("section_length_m").value),
-            estimator=EstimatorOptions(spectrum=self.get_parameter("reference_spectrum").value),
+            estimator=estimator,
         )
         return Observation(settings, gains, self.params)
 
@@ -603,6 +609,9 @@ class RideMonitorNode(Node):
                 **{f"P(class {c})": f"{p:.3f}" for c, p in r.class_probabilities.items()},
                 "vehicle fault p": f"{estimate.fault_p_value:.3g}",
                 "channels set aside": ",".join(estimate.excluded_channels) or "none",
+                "element diagnosis": (
+                    estimate.diagnosis.text() if estimate.diagnosis is not None else "no reference"
+                ),
             }
         )
         deviating = sum(b.deviates for fit in estimate.channels.values() for b in fit.bands)
@@ -612,7 +621,9 @@ class RideMonitorNode(Node):
         # bands deviate at that rate each: with ~90 bands one per section is expected)
         misfits = [n for n, fit in estimate.channels.items() if fit.p_value < rate]
         values.update({f"{n} fit p": f"{fit.p_value:.3g}" for n, fit in estimate.channels.items()})
-        if estimate.fault:
+        if estimate.fault and estimate.diagnosis is not None and estimate.diagnosis.element:
+            level, text = DiagnosticStatus.ERROR, f"vehicle fault: {estimate.diagnosis.text()}"
+        elif estimate.fault:
             level, text = DiagnosticStatus.ERROR, "the vehicle does not behave like the model"
         elif misfits:
             level = DiagnosticStatus.WARN

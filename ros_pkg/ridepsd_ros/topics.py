@@ -3,6 +3,7 @@ builders, offline bag analysis and the main job (no ROS imports)."""
 
 from __future__ import annotations
 
+from ridepsd.estimation.diagnosis import ELEMENTS
 from ridepsd.indicators.ride import COMFORT_TOPICS
 from ridepsd.model.channels import CHANNELS
 
@@ -10,6 +11,7 @@ __all__ = [
     "ARRAY",
     "BAND_COLUMNS",
     "DEVIATION_COLUMNS",
+    "FAULT_ELEMENTS",
     "FAULT_KEYS",
     "FLOAT64",
     "FREQUENCY_LABEL",
@@ -89,7 +91,19 @@ ROUGHNESS_KEYS = (
     *[f"p_class_{c}" for c in range(1, 7)],
     "bands",
 )
-FAULT_KEYS = ("section", "fault", "p_value", "excluded_channels", "sections_accumulated")
+FAULT_KEYS = (
+    "section",
+    "fault",
+    "p_value",
+    "excluded_channels",
+    "sections_accumulated",
+    "element",
+    "factor",
+    "factor_low",
+    "factor_high",
+)
+# ``element`` of FAULT_KEYS: 0 when no element is named, else 1 + its position here
+FAULT_ELEMENTS = ELEMENTS
 
 
 def measured_input_topic(channel: str) -> str:

@@ -15,6 +15,8 @@ from pathlib import Path
 from ridepsd._version import __version__
 from ridepsd.app.estimate import add_commands as add_estimation_commands
 from ridepsd.app.estimate import run_estimate, run_synthesize
+from ridepsd.app.identify import add_arguments as add_identify_arguments
+from ridepsd.app.identify import main as run_identify
 from ridepsd.errors import route_warnings
 from ridepsd.grids import frequency_grid
 from ridepsd.indicators.ride import format_indicators, ride_indicators
@@ -168,6 +170,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "--out-dir", default="out/montecarlo", help="montecarlo: where table4.md and table4.json go"
     )
     add_estimation_commands(commands)
+    add_identify_arguments(
+        commands.add_parser("identify", help="the vehicle's parameters from a reference run")
+    )
     for entry in _plugins():  # dispatched before argparse (they parse their own options)
         commands.add_parser(
             entry.name, help=f"provided by {entry.module}: see 'ridepsd {entry.name} --help'"
@@ -382,9 +387,10 @@ def main(argv: list[str] | None = None) -> int:
             "sweep": _sweep,
             "synthesize": run_synthesize,
             "estimate": run_estimate,
+            "identify": run_identify,
         }
         return handler[args.command](args)
-    except (ParameterError, ValueError) as error:
+    except (ParameterError, ValueError, OSError) as error:
         print(f"ridepsd: error: {error}", file=sys.stderr)
         return 2
 

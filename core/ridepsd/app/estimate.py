@@ -23,7 +23,7 @@ from ridepsd.estimation.models import fixed_gains, moving_gains
 from ridepsd.estimation.records import read_csv, write_csv
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, Truth, synthesize_route
 from ridepsd.model.channels import MEASURABLE_CHANNELS
-from ridepsd.model.params import load_parameters, monitor_parameters
+from ridepsd.model.params import load_parameters, monitor_parameters, read_identification
 from ridepsd.online.cache import cache_key
 from ridepsd.progress import ProgressBar
 
@@ -201,6 +201,7 @@ def _load_calibration(path, params, model: str) -> Calibration:
 
 
 def run_estimate(args: argparse.Namespace) -> int:
+    from ridepsd.estimation.diagnosis import learned_options
     from ridepsd.estimation.roughness import EstimatorOptions, calibrate
     from ridepsd.estimation.route import estimate_sections
     from ridepsd.estimation.spectra import SectionOptions, section_spectra
@@ -208,6 +209,17 @@ def run_estimate(args: argparse.Namespace) -> int:
     params = _params(args.params)
     gains = _gains(args.model, params)
     options = EstimatorOptions(spectrum=args.spectrum, noise_psd=_noise(args.noise))
+    if args.params:
+        identification = read_identification(args.params)
+        options = learned_options(identification, options)
+        print(
+            f"parameters: {args.params}"
+            + (
+                " (an identified vehicle: its discrepancy and fault reference used)"
+                if identification
+                else ""
+            )
+        )
     if args.calibration:
         options = _load_calibration(args.calibration, params, args.model).options(options)
     truth = Truth.read(args.truth) if args.truth else None
@@ -266,6 +278,7 @@ def run_estimate(args: argparse.Namespace) -> int:
         print(
             f"  {s.section.start_m / 1e3:7.2f} km {s.section.speed_mps * 3.6:6.1f} km/h  {text}"
             + ("  FAULT" if s.fault else "")
+            + (f": {s.diagnosis.text()}" if s.fault and s.diagnosis and s.diagnosis.element else "")
         )
     print("wrote " + ", ".join(str(p) for p in written))
     return 0

@@ -31,6 +31,7 @@ also about the rate per section; per km of 200 m sections it is at most 5 times 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +40,14 @@ import scipy.stats
 from ridepsd.estimation.identify import section_covariance
 from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
 
-__all__ = ["ELEMENTS", "GRID", "FaultDiagnosis", "SectionEvidence", "VehicleReference"]
+__all__ = [
+    "ELEMENTS",
+    "GRID",
+    "FaultDiagnosis",
+    "SectionEvidence",
+    "VehicleReference",
+    "learned_options",
+]
 
 ELEMENTS = tuple(p.key for p in PARAMETERS if p.element)
 # ln factors: 0.3 to 2.5 in steps of about 0.1, 0 (the reference) on the grid
@@ -314,3 +322,19 @@ def _value_at(values: np.ndarray, x: float) -> float:
     k = min(max(int(np.argmin(np.abs(GRID - x))), 1), GRID.size - 2)
     coefficients = np.polyfit(GRID[k - 1 : k + 2], values[k - 1 : k + 2], 2)
     return float(np.polyval(coefficients, x))
+
+
+def learned_options(table: dict | None, options):
+    """``options`` (:class:`~ridepsd.estimation.roughness.EstimatorOptions`) for the
+    vehicle of a parameter file whose ``[identification]`` table is ``table``
+    (:func:`ridepsd.model.params.read_identification`): its model discrepancy and a
+    :class:`VehicleReference` for the fault diagnosis. ``table`` None: ``options``
+    unchanged (the drawing's vehicle, today's estimator)."""
+    if table is None:
+        return options
+    discrepancy = {str(k): float(v) for k, v in table.get("discrepancy", {}).items()}
+    return dataclasses.replace(
+        options,
+        discrepancy={**options.discrepancy, **discrepancy},
+        reference=VehicleReference.from_table(table),
+    )

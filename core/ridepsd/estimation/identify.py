@@ -477,7 +477,8 @@ def _fit(problem: _Problem, options: IdentifyOptions):
             phi[k] = np.log(max(ratio / np.sum(problem.dof[inside] * long[inside]), 1e-3))
     value = _nll(problem, x, phi, precision)
     iterations = 0
-    for iterations in range(1, options.max_iterations + 1):
+    while iterations < options.max_iterations:
+        iterations += 1
         mu, long = problem.evaluate(x, phi)
         d = problem.derivatives(x, phi, mu, long)
         w = 0.5 * problem.dof
@@ -628,12 +629,7 @@ def identify_vehicle(
     """
     options = options or IdentifyOptions()
     estimator = dataclasses.replace(estimator or EstimatorOptions(), min_bins=1)
-    sections = [s for s in sections if s.spectra]
-    if len(sections) < options.min_sections:
-        raise IdentificationError(
-            f"reference run too short: {len(sections)} usable section(s), need at least "
-            f"{options.min_sections}"
-        )
+    sections = list(sections)
     thetas = [None] * len(sections) if thetas is None else list(thetas)
     if len(thetas) != len(sections):
         raise IdentificationError(
@@ -642,6 +638,13 @@ def identify_vehicle(
     for t in thetas:
         if t is not None and not (np.isfinite(t) and t > 0):
             raise IdentificationError(f"reference roughness scale {t!r}: need a finite value > 0")
+    kept = [(s, t) for s, t in zip(sections, thetas, strict=True) if s.spectra]
+    if len(kept) < options.min_sections:
+        raise IdentificationError(
+            f"reference run too short: {len(kept)} usable section(s), need at least "
+            f"{options.min_sections}"
+        )
+    sections, thetas = [s for s, _ in kept], [t for _, t in kept]
     channels = sorted({name for s in sections for name in s.spectra})
     vehicle_channels = tuple(c for c in channels if c in CHANNEL_NAMES)
     if not vehicle_channels:
@@ -720,7 +723,7 @@ def _result(problem, x, phi, covariance, change, mu, params, options, iterations
         if estimates[key].identifiable:
             continue
         best = None
-        for j, other in enumerate(keys):
+        for j in range(len(keys)):
             if j == i:
                 continue
             for sign in (+1.0, -1.0):

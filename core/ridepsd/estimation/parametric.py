@@ -199,7 +199,6 @@ class _ChannelMap:
 
 def _channel_map(bands: list, spectrum, options: EstimatorOptions, lags_s, grid_hz) -> _ChannelMap:
     """The :class:`_ChannelMap` of one channel's bands (:class:`BandFit` list)."""
-    df = spectrum.resolution_hz
     last_bin = max(int(b.bin_index.max()) for b in bands)
     fine = spectrum.fine_frequencies_hz(last_bin)
     kernel = np.abs(window_transform(spectrum.nperseg)) ** 2  # (65,), fine offsets

@@ -41,6 +41,10 @@ CSV_COLUMNS = (
     *[f"p_class_{c}" for c in range(1, 7)],
     "fault",
     "fault_p_value",
+    "fault_element",
+    "fault_factor",
+    "fault_factor_low",
+    "fault_factor_high",
     "excluded_channels",
     "channels",
 )
@@ -141,6 +145,14 @@ class RouteEstimate:
         if faults:
             x = [0.5 * (s.section.start_m + s.section.end_m) / 1e3 for s in faults]
             top.plot(x, [s.roughness.a_v for s in faults], "rx", ms=8, label="vehicle fault flag")
+            named = [s for s in faults if s.diagnosis is not None and s.diagnosis.element]
+            if named:
+                top.set_title(
+                    f"vehicle fault from {named[0].section.start_m / 1e3:.1f} km: "
+                    f"{named[-1].diagnosis.text()} (last section)",
+                    fontsize=9,
+                    color="C3",
+                )
         top.set_yscale("log")
         top.set_ylabel("A_v (cm² rad/m)")
         top.legend(loc="lower left", fontsize=8)
@@ -208,6 +220,14 @@ class RouteEstimate:
         return fig
 
 
+def _diagnosis_columns(estimate: SectionEstimate) -> list:
+    """Element, factor and its interval when the section's fault names one, else empty."""
+    d = estimate.diagnosis
+    if not (estimate.fault and d is not None and d.element):
+        return ["", "", "", ""]
+    return [d.element, f"{d.factor:.4g}", f"{d.low:.4g}", f"{d.high:.4g}"]
+
+
 def _csv_row(estimate: SectionEstimate) -> list:
     s, r = estimate.section, estimate.roughness
     if r is None:
@@ -229,6 +249,7 @@ def _csv_row(estimate: SectionEstimate) -> list:
         *values,
         int(estimate.fault),
         f"{estimate.fault_p_value:.4g}",
+        *_diagnosis_columns(estimate),
         " ".join(estimate.excluded_channels),
         " ".join(estimate.channels),
     ]
