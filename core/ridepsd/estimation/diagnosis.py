@@ -182,25 +182,22 @@ class VehicleReference:
             self._grids[key] = TransferGrid(params, tuple(channels))
         return self._grids[key]
 
-    def evidence(self, section, gains, params, options) -> SectionEvidence | None:
-        """The :class:`SectionEvidence` of ``section`` (None without usable bands)."""
+    def evidence(self, section, gains, params, options, bands=None) -> SectionEvidence | None:
+        """The :class:`SectionEvidence` of ``section`` (None without usable bands);
+        ``bands``: the estimator's bands of the section per channel, when computed."""
         channels = tuple(c for c in section.spectra if c in _VEHICLE_CHANNELS)
         if not channels:
             return None
-        model = SectionModel(section, gains, self._transfer(params, channels), options, params)
+        transfer = self._transfer(params, channels)
+        model = SectionModel(section, gains, transfer, options, params, bands=bands)
         if not model.channels:
             return None
         measured = np.concatenate([c.measured for c in model.channels.values()])
         dof = np.concatenate([c.dof for c in model.channels.values()])
         n_e, n_g = len(self.elements), GRID.size
-        a = np.empty((n_e, n_g, measured.size))  # roughness-scaled part at theta = 1
-        c = np.empty_like(a)  # fixed part with the noise
-        for i, key in enumerate(self.elements):
-            for k, x in enumerate(GRID):
-                parts = model.expected(1.0, {key: float(np.exp(x))})
-                long = np.concatenate([p[1] for p in parts.values()])
-                a[i, k] = long
-                c[i, k] = np.concatenate([p[0] for p in parts.values()]) - long
+        sets = [{key: float(np.exp(x))} for key in self.elements for x in GRID]
+        a, c = model.parts_many(sets)  # (n_e n_g, bands): scaled part at theta 1, fixed
+        a, c = a.reshape(n_e, n_g, -1), c.reshape(n_e, n_g, -1)
         theta, profile = _profile(measured, dof, a, c)
         # the profiled score at the reference and its variance
         w = 0.5 * dof

@@ -182,18 +182,24 @@ def _pack_phase(e: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class _ChannelMap:
     """Coefficients of the packed Q on the grid per band, for one channel in one
-    section: band value = sum over rows of coeff[row] . Q[grid[row]] for rows of band."""
+    section: band value = sum over rows of coeff[row] . Q[grid[row]] for the rows of the
+    band (rows sorted by band; ``starts`` the first row of each)."""
 
-    band: np.ndarray  # (rows,) band index
+    starts: np.ndarray  # (n_bands,) first row of each band
     grid: np.ndarray  # (rows,) grid index
     long: np.ndarray  # (rows, 32) coefficients for the roughness-scaled part
     short: np.ndarray  # (rows, 32) for the fixed short-wave part
-    n_bands: int
 
     def values(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rows = q[self.grid]
-        long = np.bincount(self.band, np.einsum("rk,rk->r", self.long, rows), self.n_bands)
-        short = np.bincount(self.band, np.einsum("rk,rk->r", self.short, rows), self.n_bands)
+        """(long, short) band values (n_bands,) for one packed Q (n_grid, 32)."""
+        long, short = self.values_many(q[None])
+        return long[0], short[0]
+
+    def values_many(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(long, short) band values (n_sets, n_bands) for packed Qs (n_sets, n_grid, 32)."""
+        rows = qs[:, self.grid]  # (n_sets, rows, 32)
+        long = np.add.reduceat(np.einsum("rk,srk->sr", self.long, rows), self.starts, axis=1)
+        short = np.add.reduceat(np.einsum("rk,srk->sr", self.short, rows), self.starts, axis=1)
         return long, short
 
 
@@ -202,51 +208,43 @@ def _channel_map(bands: list, spectrum, options: EstimatorOptions, lags_s, grid_
     last_bin = max(int(b.bin_index.max()) for b in bands)
     fine = spectrum.fine_frequencies_hz(last_bin)
     kernel = np.abs(window_transform(spectrum.nperseg)) ** 2  # (65,), fine offsets
-    half = KERNEL_BINS * OVERSAMPLE
     positive = fine > 0
     parts = options.track.temporal_parts_per_hz(np.where(positive, fine, 1.0), spectrum.speed_mps)
     gain = float(options.calibration.get(spectrum.channel, 1.0))
-    log_grid = np.log(grid_hz)
     inside = positive & (fine >= grid_hz[0]) & (fine <= grid_hz[-1])
     position = np.zeros(fine.size)
-    position[inside] = np.interp(np.log(fine[inside]), log_grid, np.arange(grid_hz.size))
+    position[inside] = np.interp(np.log(fine[inside]), np.log(grid_hz), np.arange(grid_hz.size))
     lower = np.minimum(np.floor(position).astype(int), grid_hz.size - 2)
     frac = position - lower
-    rows_band, rows_grid, rows_long, rows_short = [], [], [], []
-    for k, band in enumerate(bands):
-        # fine points of the band's bins: bin i covers fine 8 i .. 8 i + 64 (offset -32)
-        weights = np.zeros(fine.size)
-        for i in band.bin_index:
-            weights[OVERSAMPLE * i : OVERSAMPLE * i + 2 * half + 1] += kernel
-        weights /= band.bin_index.size
+    starts, grids, longs, shorts, count = [], [], [], [], 0
+    for band in bands:
+        # the band's bins on the fine grid (bin i covers fine 8 i .. 8 i + 64), each
+        # weighted by the window's kernel, averaged over the bins
+        marks = np.zeros(fine.size - kernel.size + 1)
+        marks[OVERSAMPLE * band.bin_index] = 1.0 / band.bin_index.size
+        weights = np.convolve(marks, kernel)
         points = np.flatnonzero((weights > 0) & inside)
         e = np.exp(-2j * np.pi * fine[points, None] * lags_s[None, :])
         phase = _pack_phase(e) * (gain * weights[points])[:, None]
-        for grid_index, share in (
-            (lower[points], 1.0 - frac[points]),
-            (lower[points] + 1, frac[points]),
-        ):
-            rows_band.append(np.full(points.size, k))
-            rows_grid.append(grid_index)
-            rows_long.append(phase * (share * parts["long"][points])[:, None])
-            rows_short.append(phase * (share * parts["short"][points])[:, None])
-    band_index = np.concatenate(rows_band)
-    grid_index = np.concatenate(rows_grid)
-    long = np.concatenate(rows_long)
-    short = np.concatenate(rows_short)
-    # rows on the same (band, grid point) add up
-    key = band_index * grid_hz.size + grid_index
-    unique, inverse = np.unique(key, return_inverse=True)
-    summed_long = np.zeros((unique.size, long.shape[1]))
-    summed_short = np.zeros_like(summed_long)
-    np.add.at(summed_long, inverse, long)
-    np.add.at(summed_short, inverse, short)
+        # linear interpolation onto grid points lower and lower + 1, summed per point
+        index = np.concatenate([lower[points], lower[points] + 1])
+        share = np.concatenate([1.0 - frac[points], frac[points]])
+        unique, inverse = np.unique(index, return_inverse=True)
+        for part, out in ((parts["long"], longs), (parts["short"], shorts)):
+            rows = np.concatenate([phase, phase]) * (share * np.tile(part[points], 2))[:, None]
+            summed = np.zeros((unique.size, rows.shape[1]))
+            order = np.argsort(inverse, kind="stable")
+            cuts = np.flatnonzero(np.diff(inverse[order], prepend=-1))
+            summed[:] = np.add.reduceat(rows[order], cuts, axis=0)
+            out.append(summed)
+        starts.append(count)
+        grids.append(unique)
+        count += unique.size
     return _ChannelMap(
-        band=unique // grid_hz.size,
-        grid=unique % grid_hz.size,
-        long=summed_long,
-        short=summed_short,
-        n_bands=len(bands),
+        starts=np.array(starts),
+        grid=np.concatenate(grids),
+        long=np.concatenate(longs),
+        short=np.concatenate(shorts),
     )
 
 
@@ -317,6 +315,7 @@ class SectionModel:
         transfer: TransferGrid,
         options: EstimatorOptions | None = None,
         params: ModelParameters | None = None,
+        bands: dict | None = None,
     ):
         options = options or EstimatorOptions()
         params = params or transfer.base
@@ -328,27 +327,42 @@ class SectionModel:
         for name, spectrum in section.spectra.items():
             if name not in transfer.channels:
                 continue
-            bands = channel_bands(
-                spectrum, gains(spectrum.speed_mps), options, params.track.sleeper_spacing_m
-            )
-            if not bands:
+            if bands is not None and name in bands:
+                found = list(bands[name])
+            else:
+                found = channel_bands(
+                    spectrum, gains(spectrum.speed_mps), options, params.track.sleeper_spacing_m
+                )
+            if not found:
                 continue
-            lags_c = wheel_positions(transfer.base).time_lags_s(spectrum.speed_mps)
-            mapping = _channel_map(bands, spectrum, options, lags_c, transfer.frequencies_hz)
+            lags = wheel_positions(transfer.base).time_lags_s(spectrum.speed_mps)
+            mapping = _channel_map(found, spectrum, options, lags, transfer.frequencies_hz)
             fixed_long, fixed_short = mapping.values(reference[name])
             self.channels[name] = ChannelBands(
                 channel=name,
-                measured=np.array([b.measured for b in bands]),
-                base_long=np.array([b.expected_long for b in bands]),
-                base_short=np.array([b.expected_short for b in bands]),
-                noise=np.array([b.noise for b in bands]),
-                dof=np.array([b.dof for b in bands]),
-                centre_hz=np.array([b.centre_hz for b in bands]),
+                measured=np.array([b.measured for b in found]),
+                base_long=np.array([b.expected_long for b in found]),
+                base_short=np.array([b.expected_short for b in found]),
+                noise=np.array([b.noise for b in found]),
+                dof=np.array([b.dof for b in found]),
+                centre_hz=np.array([b.centre_hz for b in found]),
                 fixed_long=fixed_long,
                 fixed_short=fixed_short,
-                bands=tuple(bands),
+                bands=tuple(found),
                 mapping=mapping,
             )
+
+    def parts_many(self, factor_sets: list) -> tuple[np.ndarray, np.ndarray]:
+        """The roughness-scaled part at theta = 1 and the fixed part with the noise of
+        every band (channels in order), for each of ``factor_sets``: two arrays
+        (n_sets, n_bands_total)."""
+        long_all, fixed_all = [], []
+        qs = [self.transfer.q(f) for f in factor_sets]
+        for name, c in self.channels.items():
+            long, short = c.mapping.values_many(np.stack([q[name] for q in qs]))
+            long_all.append(c.base_long * _ratio(long, c.fixed_long))
+            fixed_all.append(c.base_short * _ratio(short, c.fixed_short) + c.noise)
+        return np.concatenate(long_all, axis=1), np.concatenate(fixed_all, axis=1)
 
     def expected(self, theta: float, factors: dict) -> dict:
         """{channel: (mu, mu_long)} at roughness scale ``theta`` and ``factors``."""

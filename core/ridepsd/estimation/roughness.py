@@ -486,7 +486,8 @@ def band_covariance(bands, theta: float) -> np.ndarray:
     # bands whose expected parts were changed after their Welch tables (a parameter
     # change, :mod:`ridepsd.estimation.parametric`) keep the tables' relative covariance
     mu = np.array([band.expected(theta) for band in bands])
-    tabled = np.array([band.covariance.expected(theta)[band.bin_index].mean() for band in bands])
+    expected = {key: welch.expected(theta) for key, welch in first.items()}
+    tabled = np.array([expected[id(band.covariance)][band.bin_index].mean() for band in bands])
     scale = np.divide(mu, tabled, out=np.ones_like(mu), where=tabled > 0)
     cov *= np.outer(scale, scale)
     # the model's discrepancy: independent between bands
@@ -560,7 +561,8 @@ def estimate_section(
     if options.reference is not None:
         # two families of tests (the channels' agreement, the elements' factors): each
         # at half the false-alarm rate
-        evidence = options.reference.evidence(section, gains, params, options)
+        bands = {name: fit.bands for name, fit in fits.items()}
+        evidence = options.reference.evidence(section, gains, params, options, bands=bands)
         evidence_window = [e.evidence for e in window] + [evidence]
         diagnosis = options.reference.diagnose(evidence_window, options.fault_false_alarm / 2)
         fault_p = min(1.0, 2.0 * min(fault_p, diagnosis.p_value if diagnosis else 1.0))

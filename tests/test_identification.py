@@ -1,0 +1,402 @@
+"""Vehicle identification, the learned estimator and faults as element changes, on
+ground truth whose vehicle is not the model's.
+
+Statistics tier: records synthesised through the *moving* model (harmonic solver) of a
+vehicle whose every parameter is off its drawing (within fleet tolerances); the
+estimator identifies it against the drawing's moving model with the fixed-model ratios
+of :mod:`ridepsd.estimation.parametric` — another computation than the one that made
+the data. Physics tier: the committed time-domain simulation of
+``tests/data/physics_mismatched`` (``scripts/physics_ground_truth.py``).
+"""
+
+import dataclasses
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ridepsd import monitor_parameters
+from ridepsd.app.cli import main
+from ridepsd.errors import IdentificationWarning
+from ridepsd.estimation.diagnosis import VehicleReference, learned_options
+from ridepsd.estimation.identify import (
+    IDENTIFICATION_SECTIONS,
+    IdentificationError,
+    IdentifyOptions,
+    identify_vehicle,
+)
+from ridepsd.estimation.models import moving_gains
+from ridepsd.estimation.parametric import apply_factors
+from ridepsd.estimation.records import MeasuredRecord, write_csv
+from ridepsd.estimation.roughness import EstimatorOptions
+from ridepsd.estimation.route import estimate_sections
+from ridepsd.estimation.spectra import section_spectra
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, Truth, synthesize_route
+from ridepsd.model.params import load_parameters, read_identification
+
+CHANNELS = ("body_acc", "bogie1_acc", "wheel1_acc")
+NOISE = {c: DEFAULT_NOISE_PSD[c] for c in CHANNELS}
+ESTIMATOR = EstimatorOptions(noise_psd=NOISE)
+# a car off its drawing in every parameter (none beyond 15 %)
+CAR = {
+    "body_mass": 1.08,
+    "body_pitch_inertia": 0.92,
+    "bogie_mass": 0.95,
+    "bogie_pitch_inertia": 1.06,
+    "wheelset_mass": 1.04,
+    "secondary_stiffness": 1.10,
+    "secondary_damping": 0.85,
+    "primary_stiffness": 0.90,
+    "primary_damping": 1.15,
+}
+REFERENCE_THETAS = (1.2, 0.5, 2.0, 0.8, 1.5, 0.6)  # A_v / fra4's, per 400 m
+ROUTE_THETAS = (0.5, 1.2, 0.15, 0.8, 0.3, 1.0, 0.09, 0.6)  # between classes 6 and 3
+
+
+def _reference_record(car, channels=CHANNELS, speeds_kmh=(60.0, 120.0, 200.0), seed=3):
+    route = [
+        RouteSection(v / 3.6, REFERENCE_THETAS[(2 * i + k) % len(REFERENCE_THETAS)])
+        for i, v in enumerate(speeds_kmh)
+        for k in range(2)
+    ]
+    return synthesize_route(
+        route,
+        moving_gains(car),
+        channels=channels,
+        noise_psd={c: NOISE[c] for c in channels},
+        section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
+        seed=seed,
+    )
+
+
+def _route(n_per_speed=8, speeds_kmh=(80.0, 160.0, 250.0)):
+    return [
+        RouteSection(v / 3.6, ROUTE_THETAS[(n_per_speed * i + k) % len(ROUTE_THETAS)])
+        for i, v in enumerate(speeds_kmh)
+        for k in range(n_per_speed)
+    ]
+
+
+def _identify(record, truth, channels=CHANNELS, **kwargs):
+    estimator = EstimatorOptions(noise_psd={c: NOISE[c] for c in channels})
+    base = monitor_parameters()
+    return identify_vehicle(
+        section_spectra(record, IDENTIFICATION_SECTIONS),
+        moving_gains(base),
+        base,
+        thetas=truth.theta,
+        estimator=estimator,
+        **kwargs,
+    )
+
+
+@pytest.fixture(scope="module")
+def car():
+    return apply_factors(monitor_parameters(), CAR)
+
+
+@pytest.fixture(scope="module")
+def found(car):
+    record, truth = _reference_record(car)
+    return _identify(record, truth)
+
+
+@pytest.fixture(scope="module")
+def learned(found):
+    """Gains, parameters and options of the identified vehicle."""
+    options = learned_options(found.identification_table(), ESTIMATOR)
+    return moving_gains(found.params), found.params, options
+
+
+def _measure(car_params, sections, seed):
+    record, truth = synthesize_route(
+        sections, moving_gains(car_params), channels=CHANNELS, noise_psd=NOISE, seed=seed
+    )
+    return section_spectra(record), truth
+
+
+def _run(car_params, learned, sections, seed):
+    gains, params, options = learned
+    spectra, truth = _measure(car_params, sections, seed)
+    return estimate_sections(spectra, gains, params, options=options), truth
+
+
+@pytest.fixture(scope="module")
+def healthy_spectra(car):
+    return _measure(car, _route(), seed=21)
+
+
+@pytest.fixture(scope="module")
+def healthy(learned, healthy_spectra):
+    gains, params, options = learned
+    spectra, truth = healthy_spectra
+    return estimate_sections(spectra, gains, params, options=options), truth
+
+
+def _inside(route, truth) -> np.ndarray:
+    return np.array(
+        [
+            s.roughness.intervals[0.95][0] <= a <= s.roughness.intervals[0.95][1]
+            for s, a in zip(route.sections, truth.a_v, strict=True)
+        ]
+    )
+
+
+def _error_db(route, truth) -> np.ndarray:
+    return np.array(
+        [10 * np.log10(s.roughness.a_v / a) for s, a in zip(route.sections, truth.a_v, strict=True)]
+    )
+
+
+# --- identification ---------------------------------------------------------------
+
+
+def test_identified_intervals_hold_the_true_factors(found):
+    # 9 vehicle factors of a car off its drawing, the track's two at 1: of those reported
+    # identifiable, the 95 % intervals hold the truth; the binomial 99 % lower bound of
+    # 0.95 on ~9 intervals allows one miss
+    truth = {**CAR, "railpad_stiffness": 1.0, "ballast_stiffness": 1.0}
+    held = [
+        e.low / e.base <= truth[k] <= e.high / e.base
+        for k, e in found.parameters.items()
+        if e.identifiable
+    ]
+    assert len(held) >= 6
+    assert sum(held) >= len(held) - 1
+
+
+def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found):
+    # the car body's accelerometer above its centre sees no pitch; the bogies see the
+    # body's pitch only through the secondary suspension, too weakly: the inertia is
+    # reported as not identifiable, in words, never as a narrow interval
+    pitch = found.parameters["body_pitch_inertia"]
+    assert not pitch.identifiable
+    assert any(m.startswith("car-body pitch inertia not identifiable from") for m in found.messages)
+
+
+def test_the_modes_the_spectra_show_are_found_within_their_intervals(car, found):
+    from ridepsd.model.vehicle import sprung_modes
+
+    true = sprung_modes(car.vehicle)
+    for name in ("body_bounce", "bogie_bounce"):
+        frequency, damping = found.modes[name]
+        assert frequency.low <= true[name][0] <= frequency.high, name
+        assert damping.low <= true[name][1] <= damping.high, name
+
+
+def test_the_parameter_file_reads_back_as_the_identified_vehicle(found, tmp_path):
+    paths = found.write(tmp_path)
+    assert [p.name for p in paths] == ["params.toml", "identification.json", "identification.png"]
+    assert load_parameters(tmp_path / "params.toml") == found.params
+    table = read_identification(tmp_path / "params.toml")
+    assert set(table["parameters"]) == set(found.parameters)
+    assert table["discrepancy"] == pytest.approx(found.discrepancy)
+    assert json.loads((tmp_path / "identification.json").read_text())["not_identifiable"]
+
+
+def test_unknown_roughness_is_estimated_with_the_vehicle(car):
+    # the roughness is a scale per section, the parameters change the spectra's shape
+    # and the channels' ratios: with three channels both come out; the sections' true
+    # scales within 3 standard errors (about 1 dB on 400 m)
+    record, truth = _reference_record(car, seed=4)
+    base = monitor_parameters()
+    elements = ("secondary_stiffness", "secondary_damping", "primary_stiffness", "primary_damping")
+    found = identify_vehicle(
+        section_spectra(record, IDENTIFICATION_SECTIONS),
+        moving_gains(base),
+        base,
+        thetas=None,
+        estimator=ESTIMATOR,
+        options=IdentifyOptions(parameters=("body_mass", "bogie_mass", *elements)),
+    )
+    error_db = 10 * np.log10(found.thetas / truth.theta)
+    assert np.max(np.abs(error_db)) < 1.5
+
+
+# --- bad reference runs --------------------------------------------------------------
+
+
+def test_a_reference_run_too_short_is_refused(car):
+    record, truth = _reference_record(car, speeds_kmh=(60.0,))
+    with pytest.raises(IdentificationError, match="too short: 2 usable"):
+        _identify(record, truth)
+
+
+def test_a_reference_run_at_one_speed_warns(car):
+    record, truth = _reference_record(car, speeds_kmh=(120.0, 120.0))
+    with pytest.warns(IdentificationWarning, match="one speed only"):
+        _identify(record, truth)
+
+
+def test_a_channel_saturated_in_most_sections_is_named(car):
+    record, truth = _reference_record(car)
+    wheel = record.channels["wheel1_acc"].copy()
+    wheel[: int(0.9 * wheel.size)] = np.nan  # saturated: the checks make them NaN
+    damaged = dataclasses.replace(record, channels={**record.channels, "wheel1_acc": wheel})
+    with pytest.warns(IdentificationWarning, match="wheel1_acc usable in [0-2] of 6"):
+        _identify(damaged, truth)
+
+
+def test_a_record_without_vehicle_channels_is_refused(car):
+    record, truth = _reference_record(car)
+    other = dataclasses.replace(record, channels={"wheel2_acc": record.channels["wheel1_acc"]})
+    with pytest.raises(IdentificationError, match="no vehicle channel"):
+        _identify(other, truth)
+
+
+def test_the_command_line_refuses_a_missing_record(tmp_path, capsys):
+    assert main(["identify", str(tmp_path / "none.csv"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no such file" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_command_line_refuses_a_reference_beyond_the_run(car, tmp_path, capsys):
+    record, _ = _reference_record(car)
+    write_csv(record, tmp_path / "ref.csv")
+    code = main(
+        [
+            "identify",
+            str(tmp_path / "ref.csv"),
+            "--out",
+            str(tmp_path / "o"),
+            "--reference",
+            "9:0.5",
+        ]
+    )
+    assert code == 2
+    assert "sections 0-5" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_command_line_writes_a_file_estimate_takes(car, tmp_path, capsys):
+    record, truth = _reference_record(car)
+    write_csv(record, tmp_path / "ref.csv")
+    args = ["identify", str(tmp_path / "ref.csv"), "--out", str(tmp_path / "car")]
+    for k, a_v in enumerate(truth.a_v):
+        args += ["--reference", f"{k}:{a_v:.6g}"]
+    assert main(args) == 0
+    assert "identified from car body" in capsys.readouterr().out
+    route, truth = synthesize_route(
+        _route(n_per_speed=2), moving_gains(car), channels=CHANNELS, noise_psd=NOISE, seed=5
+    )
+    write_csv(route, tmp_path / "route.csv")
+    params = str(tmp_path / "car" / "params.toml")
+    code = main(
+        ["estimate", str(tmp_path / "route.csv"), "--out", str(tmp_path / "e"), "--params", params]
+    )
+    assert code == 0
+    assert "an identified vehicle" in capsys.readouterr().out
+    assert "fault_element" in (tmp_path / "e" / "sections.csv").read_text().splitlines()[0]
+
+
+# --- the learned vehicle in service ---------------------------------------------------
+
+
+def test_the_drawing_misreads_this_car(healthy_spectra):
+    # the reason for all of this: the same healthy route estimated with the drawing's
+    # vehicle flags most sections as faults (the car is not the model)
+    spectra, _ = healthy_spectra
+    base = monitor_parameters()
+    nominal = estimate_sections(spectra, moving_gains(base), base, options=ESTIMATOR)
+    assert np.mean([s.fault for s in nominal.sections]) > 0.5
+
+
+def test_learned_intervals_hold_the_truth_on_healthy_sections(healthy):
+    route, truth = healthy
+    inside = _inside(route, truth)
+    # 24 sections at 80, 160 and 250 km/h: 95 % intervals; 20 of 24 is the binomial
+    # 99 % lower bound of 0.95
+    assert inside.sum() >= 20
+
+
+def test_learned_roughness_is_unbiased_on_healthy_sections(healthy):
+    route, truth = healthy
+    error = _error_db(route, truth)
+    # mean of 24 sections whose standard errors are ~0.4 dB: 0.25 dB is 3 standard errors
+    assert abs(error.mean()) < 0.25
+
+
+def test_no_healthy_section_of_the_learned_car_is_flagged(healthy):
+    route, _ = healthy
+    assert sum(s.fault for s in route.sections) <= 1
+
+
+def test_a_harmless_stiffness_change_is_not_flagged(car, learned):
+    # secondary stiffness x 1.05: within a car's tolerances, below the 10 % change a
+    # fault must exceed
+    route, _ = _run(apply_factors(car, {"secondary_stiffness": 1.05}), learned, _route(4), 31)
+    assert not any(s.fault for s in route.sections)
+
+
+@pytest.mark.parametrize(
+    ("element", "factor"), [("secondary_damping", 0.5), ("primary_damping", 0.5)]
+)
+def test_a_degraded_damper_is_flagged_named_and_sized(car, learned, element, factor):
+    route, truth = _run(apply_factors(car, {element: factor}), learned, _route(4), 41)
+    windows = [s for s in route.sections if s.fault_sections >= 5]
+    flagged = [s for s in windows if s.fault]
+    assert len(flagged) >= 0.9 * len(windows)
+    named = [s for s in flagged if s.diagnosis.element == element]
+    assert len(named) >= 0.9 * len(flagged)
+    holds = [s for s in named if s.diagnosis.low <= factor <= s.diagnosis.high]
+    assert len(holds) >= 0.8 * len(named)
+    # the roughness estimated with the changed element: not dragged by the fault
+    assert abs(np.mean(_error_db(route, truth))) < 0.3
+
+
+def test_the_reference_of_an_unidentified_vehicle_is_the_prior():
+    reference = VehicleReference.from_table(None)
+    assert set(reference.se_log.values()) == {0.25}
+
+
+# --- physics tier ---------------------------------------------------------------------
+
+PHYSICS = Path(__file__).parent / "data" / "physics_mismatched"
+
+
+def _physics(name):
+    meta = json.loads((PHYSICS / f"{name}.json").read_text())
+    data = np.load(PHYSICS / f"{name}.npz")
+    channels = {c: data[c].astype(float) for c in CHANNELS}
+    record = MeasuredRecord(meta["sample_rate_hz"], 0.0, data["speed_mps"].astype(float), channels)
+    t = meta["truth"]
+    truth = Truth(
+        spectrum=t["spectrum"],
+        start_m=np.array(t["start_m"]),
+        end_m=np.array(t["end_m"]),
+        speed_mps=np.array(t["speed_mps"]),
+        theta=np.array(t["theta"]),
+        a_v=np.array(t["a_v_cm2_rad_per_m"]),
+        true_class=np.array(t["true_class"]),
+    )
+    return record, truth, meta
+
+
+@pytest.mark.skipif(not (PHYSICS / "route.npz").exists(), reason="physics-tier data not generated")
+def test_physics_tier_learned_intervals_hold_on_a_car_that_is_not_the_model():
+    # the time-domain simulator (another code: the vehicle rolling on an FE track over a
+    # random profile) of a car off its drawing; identified on its 2.4 km reference run,
+    # then 24 sections of 200 m at 80, 160, 250 km/h
+    reference, ref_truth, _ = _physics("reference")
+    base = monitor_parameters()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentificationWarning)
+        found = identify_vehicle(
+            section_spectra(reference, IDENTIFICATION_SECTIONS),
+            moving_gains(base),
+            base,
+            thetas=ref_truth.theta,
+            estimator=ESTIMATOR,
+        )
+    route, truth, _ = _physics("route")
+    options = learned_options(found.identification_table(), ESTIMATOR)
+    result = estimate_sections(
+        section_spectra(route), moving_gains(found.params), found.params, options=options
+    )
+    inside = _inside(result, truth)
+    assert len(inside) >= 20
+    assert inside.mean() >= 0.8  # 95 % intervals; the binomial 99 % lower bound on 24
+    assert sum(s.fault for s in result.sections) <= 1
