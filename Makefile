@@ -7,6 +7,8 @@ BIN := $(VENV)/bin
 PIP_INSTALL := $(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt
 STAMP := $(VENV)/.installed
 OUT ?= out
+# the demo's car: every vehicle parameter off its drawing (none beyond 15 %)
+CAR := body_mass=1.08,body_pitch_inertia=0.92,bogie_mass=0.95,bogie_pitch_inertia=1.06,wheelset_mass=1.04,secondary_stiffness=1.1,secondary_damping=0.85,primary_stiffness=0.9,primary_damping=1.15
 
 .PHONY: demo test test-slow lint clean
 
@@ -32,6 +34,18 @@ demo: $(STAMP)
 	$(BIN)/ridepsd synthesize --out $(OUT)/measured --seed 1
 	$(BIN)/ridepsd estimate $(OUT)/measured/record.csv --out $(OUT)/estimate \
 		--truth $(OUT)/measured/truth.json
+	rm -rf $(OUT)/car $(OUT)/reference $(OUT)/degrading $(OUT)/degrading.estimate
+	$(BIN)/ridepsd synthesize --out $(OUT)/reference --vehicle-factors $(CAR) \
+		--speeds-kmh 60,120,200 --sections-per-speed 2 --section-length-m 400 \
+		--thetas 1.2,0.5,2,0.8,1.5,0.6 --seed 3
+	$(BIN)/ridepsd identify $(OUT)/reference/record.csv --out $(OUT)/car \
+		--reference 0:0.64512 --reference 1:0.2688 --reference 2:1.0752 \
+		--reference 3:0.43008 --reference 4:0.8064 --reference 5:0.32256
+	$(BIN)/ridepsd synthesize --out $(OUT)/degrading --vehicle-factors $(CAR) \
+		--degrade secondary_damping=0.5@20 --speeds-kmh 80,160 --sections-per-speed 20 \
+		--thetas 0.5,1.2,0.15,0.8,0.3,1,0.09,0.6 --seed 4
+	$(BIN)/ridepsd estimate $(OUT)/degrading/record.csv --out $(OUT)/degrading.estimate \
+		--params $(OUT)/car/params.toml --truth $(OUT)/degrading/truth.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -58,7 +58,9 @@ def save(record: MeasuredRecord, truth, path: Path, meta: dict) -> None:
         **{name: values.astype(np.float32) for name, values in record.channels.items()},
     )
     path.with_suffix(".json").write_text(
-        json.dumps({"sample_rate_hz": record.sample_rate_hz, "truth": truth.to_dict(), **meta}, indent=1)
+        json.dumps(
+            {"sample_rate_hz": record.sample_rate_hz, "truth": truth.to_dict(), **meta}, indent=1
+        )
     )
 
 

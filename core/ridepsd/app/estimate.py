@@ -54,6 +54,35 @@ def _noise(text: str | None) -> dict:
     return out
 
 
+def _factors(text: str | None, option: str) -> dict:
+    """``key=factor,...`` -> dict (keys of the identifiable parameters); ValueError naming
+    the option and the bad item."""
+    from ridepsd.estimation.parametric import parameter
+
+    out = {}
+    for item in filter(None, (text or "").split(",")):
+        key, _, value = item.partition("=")
+        try:
+            parameter(key.strip())
+            factor = float(value)
+        except ValueError as error:
+            raise ValueError(f"{option} {item!r}: {error}") from None
+        if not (np.isfinite(factor) and factor > 0):
+            raise ValueError(f"{option} {item!r}: the factor must be a finite number > 0")
+        out[key.strip()] = factor
+    return out
+
+
+def _section_index(text: str, n_sections: int) -> int:
+    try:
+        index = int(text)
+    except ValueError:
+        raise ValueError(f"--degrade ...@{text}: SECTION must be an integer") from None
+    if not 0 <= index < n_sections:
+        raise ValueError(f"--degrade ...@{index}: the route has sections 0-{n_sections - 1}")
+    return index
+
+
 def _gains(model: str, params):
     return fixed_gains(params) if model == "fixed" else moving_gains(params)
 
@@ -92,6 +121,18 @@ def add_commands(commands) -> None:
         default=1.0,
         metavar="FACTOR",
         help="simulate a vehicle whose secondary damping is FACTOR times the model's",
+    )
+    synth.add_argument(
+        "--vehicle-factors",
+        metavar="KEY=FACTOR,...",
+        help="simulate a car that is not the model: each named parameter (e.g. "
+        "body_mass=1.08,secondary_damping=0.85) times its factor",
+    )
+    synth.add_argument(
+        "--degrade",
+        metavar="KEY=FACTOR[@SECTION]",
+        help="an element changed by FACTOR from section SECTION on (default 0), e.g. "
+        "secondary_damping=0.5@20 (statistics tier; the physics tier from section 0 only)",
     )
     synth.add_argument("--seed", type=int, default=0)
     synth.add_argument("--params", help="parameter file (TOML); default: monitor parameters")
@@ -135,8 +176,21 @@ def run_synthesize(args: argparse.Namespace) -> int:
         for _ in range(args.sections_per_speed):
             route.append(RouteSection(v, thetas[k % len(thetas)]))
             k += 1
+    from ridepsd.estimation.parametric import apply_factors
+
     damping = params.vehicle.secondary_damping_ns_per_m * args.degrade_secondary_damping
     vehicle = params.replace(vehicle__secondary_damping_ns_per_m=damping)
+    factors = _factors(args.vehicle_factors, "--vehicle-factors")
+    vehicle = apply_factors(vehicle, factors)
+    degraded, onset = vehicle, 0
+    if args.degrade:
+        change, _, at = args.degrade.partition("@")
+        degraded = apply_factors(vehicle, _factors(change, "--degrade"))
+        onset = _section_index(at, len(route)) if at else 0
+        if args.tier == "physics" and onset:
+            raise ValueError("--degrade ...@SECTION: the physics tier simulates one vehicle")
+        if args.tier == "physics":
+            vehicle = degraded
     noise = {c: p for c, p in _noise(args.noise).items() if c in channels}
     if args.tier == "physics":
         from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
@@ -164,16 +218,22 @@ def run_synthesize(args: argparse.Namespace) -> int:
             sample_rate_hz=args.sample_rate_hz,
             noise_psd=noise,
             seed=args.seed,
+            onset=(onset, _gains(args.model, degraded)) if args.degrade else None,
         )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(record, out / "record.csv")
-    truth = dataclasses.replace(truth, fault=args.degrade_secondary_damping != 1.0)
+    truth = dataclasses.replace(
+        truth, fault=args.degrade_secondary_damping != 1.0 or bool(args.degrade)
+    )
     document = {
         **truth.to_dict(),
         "tier": args.tier,
         "model": args.model if args.tier == "statistics" else "time-domain simulation",
         "secondary_damping_factor": args.degrade_secondary_damping,
+        "vehicle_factors": factors,
+        "degrade": args.degrade,
+        "degrade_from_section": onset if args.degrade else None,
         "seed": args.seed,
     }
     (out / "truth.json").write_text(json.dumps(document, indent=1))

@@ -38,7 +38,7 @@ import numpy as np
 
 from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.roughness import EstimatorOptions, channel_bands
-from ridepsd.estimation.spectra import KERNEL_BINS, OVERSAMPLE, SectionSpectra, window_transform
+from ridepsd.estimation.spectra import OVERSAMPLE, SectionSpectra, window_transform
 from ridepsd.model.geometry import wheel_positions
 from ridepsd.model.params import ModelParameters
 from ridepsd.solvers.fixed import wheel_input_transfer

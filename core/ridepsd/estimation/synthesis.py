@@ -129,6 +129,7 @@ def synthesize_route(
     sample_rate_hz: float = 2048.0,
     noise_psd: dict | None = None,
     seed: int = 0,
+    onset: tuple | None = None,
 ) -> tuple[MeasuredRecord, Truth]:
     """A record of consecutive sections and its truth.
 
@@ -144,6 +145,9 @@ def synthesize_route(
     noise_psd : dict of str -> float, optional
         White sensor noise per channel, (m/s²)²/Hz.
     seed : int
+    onset : (int, callable), optional
+        ``(section, gains)``: from that section on the record follows another gain
+        source (a vehicle whose damper gave way part-way along the route).
 
     Examples
     --------
@@ -165,15 +169,22 @@ def synthesize_route(
         lengths.append(n)
         distance += n * section.speed_mps / sample_rate_hz
     pieces = {name: [] for name in channels}
+    change = len(route) if onset is None else int(onset[0])
+    if not 0 <= change <= len(route):
+        raise ValueError(f"onset at section {change}: the route has sections 0-{len(route) - 1}")
     first = 0
-    while first < len(route):  # runs of sections at one speed share one synthesis
+    while first < len(route):  # runs of sections at one speed (and vehicle) share one synthesis
         last = first
-        while last + 1 < len(route) and route[last + 1].speed_mps == route[first].speed_mps:
+        while (
+            last + 1 < len(route)
+            and route[last + 1].speed_mps == route[first].speed_mps
+            and last + 1 != change
+        ):
             last += 1
         run = _synthesize_run(
             route[first : last + 1],
             lengths[first : last + 1],
-            gains,
+            gains if first < change else onset[1],
             track,
             channels,
             sample_rate_hz,
@@ -201,6 +212,7 @@ def synthesize_route(
         theta=theta,
         a_v=a_v,
         true_class=np.array([roughness_class(a) for a in a_v]),
+        fault=change < len(route),
     )
     return record, truth
 
