@@ -350,7 +350,7 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
         mu = a_long + a_short + noise
         variance = configured[np.ix_(bins, bins)].sum() / bins.size**2
         if mu > 0 and variance > 0:
-            dof = 2.0 / (2.0 * variance / mu**2 + tau2)
+            dof = 2.0 * mu**2 / variance if tau2 == 0 else 2.0 / (2.0 * variance / mu**2 + tau2)
             rows.append((lower, centre, upper, bins, a_long, a_short, dof))
     if not rows:
         return []
@@ -489,6 +489,7 @@ def band_covariance(bands, theta: float) -> np.ndarray:
     expected = {key: welch.expected(theta) for key, welch in first.items()}
     tabled = np.array([expected[id(band.covariance)][band.bin_index].mean() for band in bands])
     scale = np.divide(mu, tabled, out=np.ones_like(mu), where=tabled > 0)
+    scale[np.isclose(scale, 1.0, rtol=1e-12, atol=0.0)] = 1.0  # straight from the tables
     cov *= np.outer(scale, scale)
     # the model's discrepancy: independent between bands
     cov[np.diag_indices_from(cov)] += np.array([band.discrepancy for band in bands]) * mu**2
