@@ -53,11 +53,11 @@ OPTIONS = PhysicsOptions(sample_rate_hz=1024.0)
 
 def save(record: MeasuredRecord, truth, path: Path, meta: dict) -> None:
     np.savez_compressed(
-        path.with_suffix(".npz"),
+        f"{path}.npz",
         speed_mps=record.speed_mps.astype(np.float32),
         **{name: values.astype(np.float32) for name, values in record.channels.items()},
     )
-    path.with_suffix(".json").write_text(
+    Path(f"{path}.json").write_text(
         json.dumps(
             {"sample_rate_hz": record.sample_rate_hz, "truth": truth.to_dict(), **meta}, indent=1
         )

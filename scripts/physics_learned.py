@@ -33,8 +33,8 @@ from ridepsd.estimation.spectra import section_spectra
 
 
 def load(path: Path, channels):
-    meta = json.loads(path.with_suffix(".json").read_text())
-    data = np.load(path.with_suffix(".npz"))
+    meta = json.loads(Path(f"{path}.json").read_text())
+    data = np.load(f"{path}.npz")
     record = MeasuredRecord(
         meta["sample_rate_hz"],
         0.0,
@@ -128,9 +128,9 @@ def main():
         estimate_sections(spectra, gains, found.params, options=options), route_meta
     )
     for path in sorted(data.glob("route_*.npz")):
-        record, fault_meta = load(path.with_suffix(""), channels)
+        record, fault_meta = load(Path(str(path).removesuffix(".npz")), channels)
         run = estimate_sections(section_spectra(record), gains, found.params, options=options)
-        result[path.stem] = scores(run, fault_meta, fault=fault_meta["fault"])
+        result[path.name.removesuffix(".npz")] = scores(run, fault_meta, fault=fault_meta["fault"])
     print(json.dumps(result, indent=1))
 
 

@@ -134,7 +134,10 @@ def damper_fault_200m(gains, params):
 # --- the estimator's modules document themselves -----------------------------------------
 
 
-@pytest.mark.parametrize("module", ["records", "spectra", "models", "synthesis", "route"])
+@pytest.mark.parametrize(
+    "module",
+    ["records", "spectra", "models", "synthesis", "route", "parametric", "identify", "diagnosis"],
+)
 def test_estimation_docstring_examples_run(module):
     mod = importlib.import_module(f"ridepsd.estimation.{module}")
     with warnings.catch_warnings():

@@ -347,6 +347,39 @@ def test_a_degraded_damper_is_flagged_named_and_sized(car, learned, element, fac
     assert abs(np.mean(_error_db(route, truth))) < 0.3
 
 
+def test_online_observation_names_the_element_and_the_node_publishes_it(car, learned):
+    # the node's path: samples in batches through the Observation (the same estimator),
+    # then the labelled array of ~/vehicle_fault
+    pytest.importorskip("rosbags")
+    from ridepsd.online.observer import Observation, ObserverSettings, StreamSpec
+    from ridepsd_ros.measured import section_arrays
+    from ridepsd_ros.topics import FAULT_ELEMENTS, FAULT_KEYS, fault_topic
+
+    gains, params, options = learned
+    faulty = apply_factors(car, {"secondary_damping": 0.5})
+    record, _ = synthesize_route(
+        [RouteSection(30.0, 0.8)] * 6, moving_gains(faulty), channels=CHANNELS, noise_psd=NOISE
+    )
+    settings = ObserverSettings(
+        streams={c: StreamSpec(2048.0) for c in CHANNELS}, estimator=options
+    )
+    observation = Observation(settings, gains, params)
+    found = []
+    for i in range(0, record.n_samples, 2048):
+        t0 = float(record.time_s[i])
+        for k in range(10):
+            found += observation.on_speed(t0 + 0.1 * k, 30.0)
+        for name, x in record.channels.items():
+            found += observation.on_samples(name, t0, 2048.0, x[i : i + 2048])
+    last = found[-1]
+    assert last.fault and last.diagnosis.element == "secondary_damping"
+    _, values = section_arrays(last)[fault_topic("ride_monitor")]
+    row = dict(zip(FAULT_KEYS, values, strict=True))
+    assert FAULT_ELEMENTS[int(row["element"]) - 1] == "secondary_damping"
+    assert row["factor_low"] <= row["factor"] <= row["factor_high"]
+    assert row["factor"] == pytest.approx(last.diagnosis.factor)
+
+
 def test_the_reference_of_an_unidentified_vehicle_is_the_prior():
     reference = VehicleReference.from_table(None)
     assert set(reference.se_log.values()) == {0.25}
@@ -358,7 +391,7 @@ PHYSICS = Path(__file__).parent / "data" / "physics_mismatched"
 
 
 def _physics(name):
-    meta = json.loads((PHYSICS / f"{name}.json").read_text())
+    meta = json.loads((PHYSICS / f"{name}.json").read_text())  # names hold dots: no suffixes
     data = np.load(PHYSICS / f"{name}.npz")
     channels = {c: data[c].astype(float) for c in CHANNELS}
     record = MeasuredRecord(meta["sample_rate_hz"], 0.0, data["speed_mps"].astype(float), channels)

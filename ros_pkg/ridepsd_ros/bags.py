@@ -344,7 +344,7 @@ def analyze_bag(
     written to the node's per-section topics and its class becomes the predictions' class
     while there is no class input (:attr:`Analysis.estimates`).
 
-    The output bag is written under ``<out_bag>.partial`` and renamed at the end: a
+    The output bag is written under ``<out_bag>.partial/`` and moved at the end: a
     failed analysis leaves no output bag behind. Also writes ``<out_bag>.csv`` (one row
     per publication: time, speed, class, period-mean std per channel, comfort indices,
     the largest expected wheel-unloading peak) and ``<out_bag>.json`` (counters, maxima).
@@ -362,11 +362,15 @@ def analyze_bag(
     channels = tuple(predictor.config.channels)
     if out_bag.exists():
         raise BagError(f"{out_bag} exists; choose another output path")
-    partial = out_bag.with_name(out_bag.name + ".partial")
-    if partial.exists():
+    # written in a scratch folder under the final name (the MCAP file inside is named
+    # after its bag), moved into place at the end
+    scratch = out_bag.with_name(out_bag.name + ".partial")
+    if scratch.exists():
         import shutil
 
-        shutil.rmtree(partial)
+        shutil.rmtree(scratch)
+    scratch.mkdir()
+    partial = scratch / out_bag.name
     analysis = Analysis()
     Array = TYPESTORE.types[ARRAY]
     Layout = TYPESTORE.types["std_msgs/msg/MultiArrayLayout"]
@@ -472,6 +476,7 @@ def analyze_bag(
         analysis.measured_counts = dict(sorted(observation.counts.items()))
     analysis.damage = inputs.damage
     partial.rename(out_bag)
+    scratch.rmdir()
     _write_summary(out_bag, analysis, channels)
     return analysis
 
@@ -528,7 +533,8 @@ def plot_analysis(
         if any(r.get(key) is not None for r in analysis.rows)
     ]
     panels = len(channels) + len(indicators) + 1
-    fig, axes = plt.subplots(panels, 1, figsize=(9, 2.2 * panels), sharex=True)
+    fig, grid = plt.subplots(panels, 1, figsize=(9, 2.2 * panels), sharex=True, squeeze=False)
+    axes = grid[:, 0]
     axes[0].plot(t, [3.6 * r["speed_mps"] for r in analysis.rows], ".", ms=2)
     axes[0].set_ylabel("speed (km/h)")
     twin = axes[0].twinx()

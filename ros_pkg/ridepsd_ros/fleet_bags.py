@@ -30,6 +30,7 @@ import numpy as np
 from ridepsd.app.fleet import dask_client
 from ridepsd.indicators.ride import COMFORT_TOPICS
 from ridepsd.online.predictor import Predictor, PredictorConfig, precompute_speed
+from ridepsd.online.workers import single_blas_thread
 
 from .bags import BagError, analyze_bag, plot_analysis
 
@@ -74,9 +75,22 @@ def _predictor(config: PredictorConfig, cache_dir: str) -> Predictor:
     return _PREDICTORS[key]
 
 
+def precompute_one(params, config: PredictorConfig, speed_kmh: float, cache_dir: str) -> float:
+    """Task body: one grid speed into the shared cache, on one BLAS thread."""
+    single_blas_thread()
+    return precompute_speed(params, config, speed_kmh, cache_dir)
+
+
+def _is_bag(path: Path) -> bool:
+    """A rosbag2 folder (metadata.yaml inside) or a single MCAP file."""
+    return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix == ".mcap"
+
+
 def analyze_one(bag: str, target: str, config: PredictorConfig, cache_dir: str, options: dict):
     """Task body: analyse one bag into ``target`` (a folder); returns the done record or
-    raises. Clears what an earlier failed attempt left there."""
+    raises. Clears what an earlier failed attempt left there. One BLAS thread, as the
+    precompute's workers (a worker per core already)."""
+    single_blas_thread()
     target_dir = Path(target)
     if target_dir.exists():
         shutil.rmtree(target_dir)
@@ -111,7 +125,7 @@ def analyze_many(
     ``options``: keyword arguments of :func:`analyze_bag` (topics, spectrum family);
     ``progress(done, total)`` after each bag. Raises BagError when nothing matches.
     """
-    bags = sorted(p for p in glob.glob(pattern) if Path(p).exists())
+    bags = sorted(p for p in glob.glob(pattern) if _is_bag(Path(p)))
     if not bags:
         raise BagError(f"no bag matches {pattern!r}")
     root = Path(os.path.commonpath([str(Path(b).resolve().parent) for b in bags]))
@@ -130,7 +144,7 @@ def analyze_many(
 
             missing = predictor.missing_speeds_kmh()
             speeds = [
-                client.submit(precompute_speed, predictor.params, config, kmh, cache, pure=False)
+                client.submit(precompute_one, predictor.params, config, kmh, cache, pure=False)
                 for kmh in missing
             ]
             client.gather(speeds)  # a failure here stops the run: no bag could be analysed

@@ -46,6 +46,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, LaserScan
@@ -379,8 +380,17 @@ class RideMonitorNode(Node):
     def _prepare(self) -> None:
         jobs = self.get_parameter("precompute_jobs").value
         try:
-            self.progress = (0, len(self.predictor.missing_speeds_kmh()))
+            missing = len(self.predictor.missing_speeds_kmh())
+            self.progress = (0, missing)
+            if missing:
+                self.get_logger().info(f"precomputing {missing} grid speeds on {jobs} processes")
             self.predictor.prepare(jobs=jobs, progress=self._on_progress)
+            self.get_logger().info(
+                f"ready: {len(self.predictor.speeds_mps)} grid speeds in "
+                f"{self.predictor.cache.directory}"
+            )
+        except KeyboardInterrupt:
+            pass  # shutting down
         except Exception as error:  # reported in diagnostics; the node keeps running
             self.get_logger().error(f"precompute failed: {error}")
             self.progress = (-1, self.progress[1])
@@ -640,6 +650,15 @@ class RideMonitorNode(Node):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ridepsd-node`` and ``python -m ridepsd_ros`` (takes --ros-args)."""
+    args = list(sys.argv[1:] if argv is None else argv[1:])
+    own = args[: args.index("--ros-args")] if "--ros-args" in args else args
+    if "-h" in own or "--help" in own:
+        print(__doc__.split("\n\n")[0])
+        print(
+            "\nusage: ridepsd-node [--ros-args --params-file FILE -p NAME:=VALUE -r FROM:=TO]"
+            "\n(parameters and topics: ros_pkg/ride_monitor.params.yaml and the README)"
+        )
+        return 0
     single_blas_thread()  # small products: BLAS helper threads would only spin
     rclpy.init(args=argv if argv is not None else sys.argv)
     logger = rclpy.logging.get_logger("ride_monitor")
@@ -649,14 +668,21 @@ def main(argv: list[str] | None = None) -> int:
     node = None
     try:
         node = RideMonitorNode()
+        path = node.get_parameter("params_file").value
+        node.get_logger().info(
+            f"started: parameters {path or 'monitor defaults'}"
+            + (" (an identified vehicle)" if path and read_identification(path) else "")
+            + f", measured channels {','.join(node.measured_inputs) or 'none'}"
+        )
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
-    except ValueError as error:  # a bad parameter, refused before any work starts
+    except (ValueError, ParameterException) as error:  # refused before any work starts
         print(f"ridepsd-node: error: {error}", file=sys.stderr)
         return 2
     finally:
         if node is not None:
+            node.get_logger().info("shutting down")
             node.shutdown()
             node.destroy_node()
         if rclpy.ok():

@@ -370,9 +370,12 @@ def _default_keys(channels) -> tuple:
     return tuple(p.key for p in PARAMETERS if wheel or p.key not in TRACK_KEYS)
 
 
-def section_covariance(model: SectionModel, theta: float, mu: dict) -> np.ndarray:
+def section_covariance(
+    model: SectionModel, theta: float, mu: dict, discrepancy: dict | None = None
+) -> np.ndarray:
     """Covariance (N, N) of every band mean of ``model``'s section (channels in order),
-    at roughness scale ``theta`` and band means ``mu`` ({channel: (n_b,)}).
+    at roughness scale ``theta`` and band means ``mu`` ({channel: (n_b,)}); with
+    ``discrepancy`` ({channel: tau}) each band's variance gains tau² mu².
 
     The estimator's Welch tables at the base give each channel's covariance and, on one
     bin grid, the cross-channel one (fully coherent); two channels on different grids
@@ -394,10 +397,17 @@ def section_covariance(model: SectionModel, theta: float, mu: dict) -> np.ndarra
     for i in range(n):
         for j in range(i + 1, n):
             if grids[i] != grids[j] and centres[i] == centres[j]:
-                value = min(relative[i], relative[j]) * base_mu[i] * base_mu[j]
+                value = np.sqrt(relative[i] * relative[j]) * base_mu[i] * base_mu[j]
                 cov[i, j] = cov[j, i] = value
     r = np.concatenate(scale)
-    return cov * np.outer(r, r)
+    cov = cov * np.outer(r, r)
+    if discrepancy:
+        tau = np.concatenate(
+            [np.full(c.measured.size, discrepancy.get(n, 0.0)) for n, c in model.channels.items()]
+        )
+        mu_all = np.concatenate([mu[n] for n in model.channels])
+        cov[np.diag_indices_from(cov)] += (tau * mu_all) ** 2
+    return cov
 
 
 @dataclass
@@ -508,7 +518,7 @@ def _fit(problem: _Problem, options: IdentifyOptions):
     return x, phi, precision, iterations
 
 
-def _sandwich(problem: _Problem, x, phi, precision):
+def _sandwich(problem: _Problem, x, phi, precision, discrepancy=None):
     """(H + P)^-1 (J + P) (H + P)^-1 over (x, phi), and the flat mu, d ln mu."""
     n_x = x.size
     mu, long = problem.evaluate(x, phi)
@@ -521,7 +531,8 @@ def _sandwich(problem: _Problem, x, phi, precision):
     for s, model in enumerate(problem.models):
         inside = problem.section_of == s
         expected = model.expected(thetas[s], factors)
-        sigma = section_covariance(model, thetas[s], {n: e[0] for n, e in expected.items()})
+        mu_s = {n: e[0] for n, e in expected.items()}
+        sigma = section_covariance(model, thetas[s], mu_s, discrepancy)
         g = d[inside] * (w[inside] / mu[inside])[:, None]
         j += g.T @ sigma @ g
     prior = np.zeros_like(h)
@@ -669,7 +680,10 @@ def identify_vehicle(
     unknown = [s for s, t in enumerate(known) if t is None]
     problem = _Problem(models, keys, known, unknown)
     x, phi, precision, iterations = _fit(problem, options)
-    covariance, change, mu = _sandwich(problem, x, phi, precision)
+    _, _, mu = _sandwich(problem, x, phi, precision)
+    discrepancy, residuals = _discrepancy(problem, x, phi, mu, len(keys) + len(unknown))
+    # the parameters' errors with what the model still misses in every band
+    covariance, change, mu = _sandwich(problem, x, phi, precision, discrepancy)
     n_x = len(keys)
     if unknown:
         se_phi = np.sqrt(np.diag(covariance)[n_x:])
@@ -679,7 +693,9 @@ def identify_vehicle(
                 f"these channels ({', '.join(vehicle_channels)}): give the known A_v of some "
                 "sections (--reference SECTION:A_V) or add a channel"
             )
-    return _result(problem, x, phi, covariance, change, mu, params, options, iterations)
+    return _result(
+        problem, x, phi, covariance, change, params, options, iterations, discrepancy, residuals
+    )
 
 
 def _warn_thin(models, channels) -> None:
@@ -703,7 +719,9 @@ def _warn_thin(models, channels) -> None:
             )
 
 
-def _result(problem, x, phi, covariance, change, mu, params, options, iterations):
+def _result(
+    problem, x, phi, covariance, change, params, options, iterations, discrepancy, residuals
+):
     keys = problem.keys
     n_x = len(keys)
     z = scipy.stats.norm.ppf(0.5 + options.level / 2)
@@ -777,7 +795,6 @@ def _result(problem, x, phi, covariance, change, mu, params, options, iterations
                 )
             )
         modes[name] = tuple(pair)
-    discrepancy, residuals = _discrepancy(problem, x, phi, mu, n_x + len(problem.unknown))
     thetas = np.array(problem.thetas(phi), dtype=float)
     return VehicleIdentification(
         base=params,

@@ -247,13 +247,29 @@ def mark_bad_samples(
     return x
 
 
+def _cell(text: str) -> float:
+    """One CSV cell: empty or ``nan`` a missing sample; anything else must be a number."""
+    text = text.strip()
+    if text.lower() in ("", "nan"):
+        return float("nan")
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{text!r} is not a number") from None
+
+
 def read_csv(path, *, checks: RecordChecks | None = None) -> MeasuredRecord:
     """A record from a CSV file with header ``time_s,speed_mps,<channel>,...``.
 
-    Empty or ``nan`` cells are missing samples. Raises ValueError naming the file for a
-    missing column or an unknown channel.
+    Empty or ``nan`` cells are missing samples. Raises ValueError naming the file (and
+    the row, for a cell that is not a number or a row of another length) for a missing
+    file, a folder, a missing column, an unknown channel or no samples.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, not a record CSV")
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file")
     with path.open() as handle:
         header = [name.strip() for name in handle.readline().strip().split(",")]
     if header[:2] != ["time_s", "speed_mps"] or len(header) < 3:
@@ -264,8 +280,16 @@ def read_csv(path, *, checks: RecordChecks | None = None) -> MeasuredRecord:
     unknown = [name for name in header[2:] if name not in MEASURABLE_CHANNELS]
     if unknown:
         raise ValueError(f"{path}: unknown channels {unknown}; allowed: {MEASURABLE_CHANNELS}")
-    table = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float)
-    table = np.atleast_2d(table)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", UserWarning)  # numpy's "input contained no data"
+            table = np.loadtxt(
+                path, delimiter=",", skiprows=1, ndmin=2, dtype=float, converters=_cell
+            )
+    except UserWarning:
+        raise ValueError(f"{path}: no samples below the header") from None
+    except ValueError as error:
+        raise ValueError(f"{path}: {str(error).split('; use')[0]}") from None
     if table.shape[1] != len(header):
         raise ValueError(f"{path}: rows have {table.shape[1]} values, the header {len(header)}")
     channels = {name: table[:, 2 + i] for i, name in enumerate(header[2:])}

@@ -350,7 +350,8 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
         mu = a_long + a_short + noise
         variance = configured[np.ix_(bins, bins)].sum() / bins.size**2
         if mu > 0 and variance > 0:
-            dof = 2.0 * mu**2 / variance if tau2 == 0 else 2.0 / (2.0 * variance / mu**2 + tau2)
+            # nu = 2 / (relative variance), the discrepancy adding tau² to it
+            dof = 2.0 * mu**2 / variance if tau2 == 0 else 2.0 / (variance / mu**2 + tau2)
             rows.append((lower, centre, upper, bins, a_long, a_short, dof))
     if not rows:
         return []
