@@ -116,3 +116,19 @@ def test_an_output_bag_holds_an_mcap_named_after_it(tmp_path, params):
     assert [p.name for p in (tmp_path / "analysis").glob("*.mcap")] == ["analysis.mcap"]
     assert not (tmp_path / "analysis.partial").exists()
     assert "analysis.mcap" in (tmp_path / "analysis" / "metadata.yaml").read_text()
+
+
+def test_an_absurd_speed_is_refused(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["predict", "--speed-kmh", "100000"])
+    assert done.value.code == 2
+    assert "faster than any railway vehicle" in capsys.readouterr().err
+
+
+def test_predict_says_which_parameter_file_it_used(tmp_path, capsys):
+    from ridepsd.model.params import default_parameter_file
+
+    path = str(default_parameter_file())
+    args = ["predict", "--model", "fixed", "--speed-kmh", "100", "--f-max", "20", "--params", path]
+    assert main(args) == 0
+    assert f"parameters {path}" in capsys.readouterr().out

@@ -44,6 +44,18 @@ def _positive_float(text: str) -> float:
     return value
 
 
+MAX_SPEED_KMH = 600.0  # beyond any railway vehicle (the record is 575 km/h)
+
+
+def _speed_kmh(text: str) -> float:
+    value = _positive_float(text)
+    if value > MAX_SPEED_KMH:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} km/h is beyond {MAX_SPEED_KMH:g} km/h, faster than any railway vehicle"
+        )
+    return value
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ridepsd",
@@ -54,7 +66,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     predict = commands.add_parser("predict", help="PSDs and standard deviations at one speed")
     predict.add_argument("--model", choices=["fixed", "moving"], default="moving")
-    predict.add_argument("--speed-kmh", type=_positive_float, required=True)
+    predict.add_argument("--speed-kmh", type=_speed_kmh, required=True)
     source = predict.add_mutually_exclusive_group()
     source.add_argument(
         "--track-class",
@@ -86,7 +98,7 @@ def _build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--plot", metavar="FILE", help="write a PNG of the PSDs")
 
     compare = commands.add_parser("compare", help="fixed vs moving model PSDs (figs. 4-6)")
-    compare.add_argument("--speed-kmh", type=_positive_float, default=100.0)
+    compare.add_argument("--speed-kmh", type=_speed_kmh, default=100.0)
     compare.add_argument(
         "--track-class", type=int, choices=range(1, 7), metavar="{1..6}", default=6
     )
@@ -158,7 +170,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="montecarlo: parallel processes (default: all cores)",
     )
     validate.add_argument(
-        "--speed-kmh", type=_positive_float, default=100.0, help="montecarlo: speed (default 100)"
+        "--speed-kmh", type=_speed_kmh, default=100.0, help="montecarlo: speed (default 100)"
     )
     validate.add_argument(
         "--f-max",
@@ -218,7 +230,8 @@ def _predict(args) -> int:
     settings = ", ".join(f"{k} = {v}" for k, v in result.settings.items() if k != "band_hz")
     print(
         f"model {result.model}, {args.speed_kmh:g} km/h, spectrum {name}, "
-        f"{args.f_min:g}-{args.f_max:g} Hz, {settings}"
+        f"{args.f_min:g}-{args.f_max:g} Hz, {settings}, "
+        f"parameters {args.params or 'the bundled defaults'}"
     )
     moving = result.model == "moving"
     header = f"{'channel':<16}{'std (t=0)':>12}" + (
@@ -390,6 +403,9 @@ def main(argv: list[str] | None = None) -> int:
             "identify": run_identify,
         }
         return handler[args.command](args)
+    except KeyboardInterrupt:
+        print("ridepsd: interrupted", file=sys.stderr)
+        return 130
     except (ParameterError, ValueError, OSError) as error:
         print(f"ridepsd: error: {error}", file=sys.stderr)
         return 2

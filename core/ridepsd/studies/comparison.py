@@ -36,8 +36,8 @@ class ModelComparison:
     def table(self) -> str:
         """Markdown table of standard deviations and main peaks, fixed vs moving."""
         lines = [
-            "| channel | fixed std | moving std t=0 | moving period mean | fixed peak (Hz) "
-            "| moving peak (Hz) |",
+            "| channel | fixed std | moving std t=0 | moving period mean | fixed peak PSD (at Hz) "
+            "| moving peak PSD (at Hz) |",
             "|---|---:|---:|---:|---:|---:|",
         ]
         for name, c in self.fixed.channels.items():
