@@ -2,7 +2,8 @@
 #   ridepsd-node --ros-args --params-file ros_pkg/ride_monitor.params.yaml
 ride_monitor:
   ros__parameters:
-    params_file: ""            # vehicle/track TOML; empty: the paper's with a damped rail
+    params_file: ""            # vehicle/track TOML (one from 'ridepsd identify' brings its
+                               # discrepancy and fault reference); empty: the paper's with a damped rail
     speeds_kmh: "20:80:1,82.5:150:2.5,155:400:5"   # predictor speed grid, km/h
     solver: "harmonic"         # or "period" (the paper's method)
     spectrum: "fra"            # FRA class from the track_class topic + short wave

@@ -98,7 +98,8 @@ class Publication:
 _READ_ONLY = {
     "params_file": (
         "",
-        "vehicle/track parameter file (TOML); empty: the paper's with a damped rail",
+        "vehicle/track parameter file (TOML; one from 'ridepsd identify' brings its "
+        "discrepancy and fault reference); empty: the paper's with a damped rail",
     ),
     "speeds_kmh": (DEFAULT_SPEEDS, "speed grid in km/h: 'start:stop:step' pieces or speeds"),
     "solver": ("harmonic", "moving-vehicle solver: 'harmonic' or 'period' (the paper's)"),

@@ -519,7 +519,8 @@ def _fit(problem: _Problem, options: IdentifyOptions):
 
 
 def _sandwich(problem: _Problem, x, phi, precision, discrepancy=None):
-    """(H + P)^-1 (J + P) (H + P)^-1 over (x, phi), and the flat mu, d ln mu."""
+    """(H + P)^-1 (J + P) (H + P)^-1 over (x, phi) and each parameter's error with the
+    others held; ``discrepancy`` ({channel: tau}) adds to the bands' variance."""
     n_x = x.size
     mu, long = problem.evaluate(x, phi)
     d = problem.derivatives(x, phi, mu, long)
@@ -543,7 +544,7 @@ def _sandwich(problem: _Problem, x, phi, precision, discrepancy=None):
     # compares a single element's change with)
     diagonal = np.diag(h)[:n_x]
     change = np.sqrt(np.diag(j)[:n_x]) / np.where(diagonal > 0, diagonal, np.nan)
-    return covariance, change, mu
+    return covariance, change
 
 
 def _estimate(name, label, value, base, se_log, z, identifiable) -> Estimate:
@@ -680,10 +681,9 @@ def identify_vehicle(
     unknown = [s for s, t in enumerate(known) if t is None]
     problem = _Problem(models, keys, known, unknown)
     x, phi, precision, iterations = _fit(problem, options)
-    _, _, mu = _sandwich(problem, x, phi, precision)
-    discrepancy, residuals = _discrepancy(problem, x, phi, mu, len(keys) + len(unknown))
+    discrepancy, residuals = _discrepancy(problem, x, phi, len(keys) + len(unknown))
     # the parameters' errors with what the model still misses in every band
-    covariance, change, mu = _sandwich(problem, x, phi, precision, discrepancy)
+    covariance, change = _sandwich(problem, x, phi, precision, discrepancy)
     n_x = len(keys)
     if unknown:
         se_phi = np.sqrt(np.diag(covariance)[n_x:])
@@ -813,7 +813,7 @@ def _result(
     )
 
 
-def _discrepancy(problem, x, phi, mu, n_free):
+def _discrepancy(problem, x, phi, n_free):
     """Per channel tau (Paule-Mandel on the reference residuals) and the plot data."""
     factors = dict(zip(problem.keys, np.exp(x), strict=True))
     thetas = problem.thetas(phi)

@@ -63,6 +63,10 @@ __all__ = [
     "estimate_section",
 ]
 
+# with an identified vehicle (EstimatorOptions.reference): the share of the fault
+# false-alarm rate given to the elements' factor tests; the channel tests keep the rest
+ELEMENT_SHARE = 0.8
+
 DEFAULT_BAND_LIMITS_HZ = {
     "body_acc": (0.5, 20.0),
     "bogie1_acc": (1.0, 200.0),
@@ -561,13 +565,16 @@ def estimate_section(
     fault_p, culprit = _vehicle_tests(history, set(fits), options.calibration_se_log)
     evidence = diagnosis = None
     if options.reference is not None:
-        # two families of tests (the channels' agreement, the elements' factors): each
-        # at half the false-alarm rate
+        # two families of tests (weighted Bonferroni): the elements' factors at
+        # ELEMENT_SHARE of the false-alarm rate, the channels' agreement (a net for what
+        # no element explains) at the rest
         bands = {name: fit.bands for name, fit in fits.items()}
         evidence = options.reference.evidence(section, gains, params, options, bands=bands)
         evidence_window = [e.evidence for e in window] + [evidence]
-        diagnosis = options.reference.diagnose(evidence_window, options.fault_false_alarm / 2)
-        fault_p = min(1.0, 2.0 * min(fault_p, diagnosis.p_value if diagnosis else 1.0))
+        rate = ELEMENT_SHARE * options.fault_false_alarm
+        diagnosis = options.reference.diagnose(evidence_window, rate)
+        element_p = diagnosis.p_value if diagnosis else 1.0
+        fault_p = min(1.0, fault_p / (1 - ELEMENT_SHARE), element_p / ELEMENT_SHARE)
     fault = bool(fault_p < options.fault_false_alarm)
     if fault and diagnosis is not None and diagnosis.p_value < options.fault_false_alarm:
         # a named element has changed: the section's roughness with its new factor
@@ -594,7 +601,7 @@ def estimate_section(
         kept.discard(culprit)
         p_kept, culprit = _vehicle_tests(history, kept, options.calibration_se_log)
         if options.reference is not None:
-            p_kept = min(1.0, 2.0 * p_kept)
+            p_kept = min(1.0, p_kept / (1 - ELEMENT_SHARE))
     excluded = tuple(name for name in fits if name not in kept)
     roughness = _combined({n: f for n, f in fits.items() if n in kept}, options)
     return SectionEstimate(
