@@ -408,12 +408,11 @@ def _physics(name):
     return record, truth, meta
 
 
-@pytest.mark.skipif(not (PHYSICS / "route.npz").exists(), reason="physics-tier data not generated")
-def test_physics_tier_learned_intervals_hold_on_a_car_that_is_not_the_model():
-    # the time-domain simulator (another code: the vehicle rolling on an FE track over a
-    # random profile) of a car off its drawing; identified on its 2.4 km reference run,
-    # then 24 sections of 200 m at 80, 160, 250 km/h
-    reference, ref_truth, _ = _physics("reference")
+@pytest.fixture(scope="module")
+def physics_car():
+    """The physics-tier car identified on its 2.4 km reference run: (gains, params,
+    options) of the learned vehicle."""
+    reference, truth, _ = _physics("reference")
     base = monitor_parameters()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IdentificationWarning)
@@ -421,15 +420,34 @@ def test_physics_tier_learned_intervals_hold_on_a_car_that_is_not_the_model():
             section_spectra(reference, IDENTIFICATION_SECTIONS),
             moving_gains(base),
             base,
-            thetas=ref_truth.theta,
+            thetas=truth.theta,
             estimator=ESTIMATOR,
         )
-    route, truth, _ = _physics("route")
     options = learned_options(found.identification_table(), ESTIMATOR)
-    result = estimate_sections(
-        section_spectra(route), moving_gains(found.params), found.params, options=options
-    )
+    return moving_gains(found.params), found.params, options
+
+
+def test_physics_tier_learned_intervals_hold_on_a_car_that_is_not_the_model(physics_car):
+    # the time-domain simulator (another code: the vehicle rolling on an FE track over a
+    # random profile) of a car off its drawing; 24 sections of 200 m at 80, 160, 250 km/h
+    gains, params, options = physics_car
+    route, truth, _ = _physics("route")
+    result = estimate_sections(section_spectra(route), gains, params, options=options)
     inside = _inside(result, truth)
     assert len(inside) >= 20
     assert inside.mean() >= 0.8  # 95 % intervals; the binomial 99 % lower bound on 24
     assert sum(s.fault for s in result.sections) <= 1
+
+
+def test_physics_tier_halved_primary_damper_is_named_and_sized(physics_car):
+    # the fault a per-channel view missed (13 % of sections flagged, the track read
+    # 1.7 dB smooth): every full 1 km window flagged, the element named, its factor's
+    # interval holding 0.5 in most; the roughness not dragged
+    gains, params, options = physics_car
+    route, truth, _ = _physics("route_primary_damping_0.5")
+    result = estimate_sections(section_spectra(route), gains, params, options=options)
+    windows = [s for s in result.sections if s.fault_sections >= 5]
+    named = [s for s in windows if s.fault and s.diagnosis.element == "primary_damping"]
+    assert len(named) >= 0.9 * len(windows)
+    assert sum(s.diagnosis.low <= 0.5 <= s.diagnosis.high for s in named) >= 0.8 * len(named)
+    assert abs(np.mean(_error_db(result, truth))) < 0.3
