@@ -211,10 +211,8 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
             if time.perf_counter() - waiting["shown"] > 10.0:
                 waiting["shown"] = time.perf_counter()
                 done, total = node.progress
-                stream.write(
-                    f"waiting for the grid speeds near {3.6 * speed:.1f} km/h "
-                    f"(precompute {done}/{total} speeds)\n"
-                )
+                state = f"precompute {done}/{total} speeds" if total else "reading the cache"
+                stream.write(f"waiting for the grid speeds near {3.6 * speed:.1f} km/h ({state})\n")
             lock_step.wait(
                 lambda: predictor.ready_for(speed) or node.progress[0] < 0,
                 f"the grid speeds near {3.6 * speed:.1f} km/h were not computed",
