@@ -73,6 +73,7 @@ def test_validate_fixed_prints_the_comparison_table(capsys):
     assert main(["validate", "fixed"]) == 0
     text = capsys.readouterr().out
     assert "| B wheel1_force PSD peak" in text and "**out**" not in text
+    assert text.strip().splitlines()[-1].startswith("PASS: all 7 checked values")
 
 
 def test_predict_moving_reports_period_statistics_in_json(tmp_path, capsys):

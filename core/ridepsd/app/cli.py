@@ -345,7 +345,13 @@ def _validate(args) -> int:
         rows = compare_moving_model(params)
     print(f"{args.case}-vehicle model vs the paper (100 km/h, fra6, 0.5-2000 Hz, m = 20)")
     print(format_rows(rows))
-    return 0 if all(r.within for r in rows) else 1
+    out = [r.quantity for r in rows if not r.within]
+    checked = sum(r.tolerance is not None for r in rows)
+    if out:
+        print(f"FAIL: {len(out)} of {checked} checked values outside their tolerance: {out}")
+        return 1
+    print(f"PASS: all {checked} checked values within their tolerances")
+    return 0
 
 
 def _validate_montecarlo(args, params) -> int:
