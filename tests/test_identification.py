@@ -153,18 +153,27 @@ def _error_db(route, truth) -> np.ndarray:
 # --- identification ---------------------------------------------------------------
 
 
-def test_identified_intervals_hold_the_true_factors(found):
-    # 9 vehicle factors of a car off its drawing, the track's two at 1: of those reported
-    # identifiable, the 95 % intervals hold the truth; the binomial 99 % lower bound of
-    # 0.95 on ~9 intervals allows one miss
-    truth = {**CAR, "railpad_stiffness": 1.0, "ballast_stiffness": 1.0}
-    held = [
-        e.low / e.base <= truth[k] <= e.high / e.base
-        for k, e in found.parameters.items()
-        if e.identifiable
-    ]
-    assert len(held) >= 6
-    assert sum(held) >= len(held) - 1
+def test_identified_intervals_hold_the_true_factors_of_random_cars():
+    # three cars, every vehicle parameter uniform within +-20 % of the drawing (seeded):
+    # of the intervals reported identifiable (about 30), the 95 % ones hold the truth in
+    # at least 0.8 (the binomial 1 % lower bound near 30 intervals; over 12 such cars
+    # scripts/identification_validation.py measures 0.914). One car alone can miss along
+    # the nearly unseen common scale of the masses and springs.
+    keys = [k for k in CAR]
+    held = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        truth = {k: float(rng.uniform(0.8, 1.2)) for k in keys}
+        truth |= {"railpad_stiffness": 1.0, "ballast_stiffness": 1.0}
+        record, sections = _reference_record(apply_factors(monitor_parameters(), truth), seed=seed)
+        found = _identify(record, sections)
+        held += [
+            e.low / e.base <= truth[k] <= e.high / e.base
+            for k, e in found.parameters.items()
+            if e.identifiable
+        ]
+    assert len(held) >= 20
+    assert np.mean(held) >= 0.8
 
 
 def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found):
