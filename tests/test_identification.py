@@ -460,3 +460,22 @@ def test_physics_tier_halved_primary_damper_is_named_and_sized(physics_car):
     assert len(named) >= 0.9 * len(windows)
     assert sum(s.diagnosis.low <= 0.5 <= s.diagnosis.high for s in named) >= 0.8 * len(named)
     assert abs(np.mean(_error_db(result, truth))) < 0.3
+
+
+def test_a_measured_bag_is_identified_and_its_file_drives_bag_analysis(tmp_path, capsys):
+    # the bag path end to end: the bag's messages through the node's observer into
+    # identification sections, the parameter file into 'ridepsd bag analyze --params'
+    # (its predictor, and the fault reference in every section). The bag's car is the
+    # model's: identified near it, and no section flagged.
+    pytest.importorskip("rosbags")
+    bag = Path(__file__).resolve().parent.parent / "bags" / "measured_healthy"
+    assert main(["identify", str(bag), "--out", str(tmp_path / "car")]) == 0
+    assert "identification sections of 400 m" in capsys.readouterr().out
+    params = str(tmp_path / "car" / "params.toml")
+    args = ["bag", "analyze", str(bag), "--out", str(tmp_path / "a"), "--params", params]
+    args += ["--speeds", "110:170:10", "--cache-dir", str(tmp_path / "cache"), "--jobs", "1"]
+    assert main(args) == 0
+    sections = json.loads((tmp_path / "a.estimate" / "sections.json").read_text())["sections"]
+    assert len(sections) >= 10
+    assert all(s["diagnosis"] is not None for s in sections)
+    assert not any(s["fault"] for s in sections)
