@@ -224,6 +224,10 @@ def test_unknown_roughness_is_estimated_with_the_vehicle(car):
     assert np.max(np.abs(error_db)) < 1.5
 
 
+# the warnings come before the fit: one parameter keeps these tests short
+ONE_ELEMENT = IdentifyOptions(parameters=("secondary_damping",))
+
+
 # --- bad reference runs --------------------------------------------------------------
 
 
@@ -235,8 +239,8 @@ def test_a_reference_run_too_short_is_refused(car):
 
 def test_a_reference_run_at_one_speed_warns(car):
     record, truth = _reference_record(car, speeds_kmh=(120.0, 120.0))
-    with pytest.warns(IdentificationWarning, match="one speed only"):
-        _identify(record, truth)
+    with pytest.warns(IdentificationWarning, match="one speed only"):  # before the fit
+        _identify(record, truth, options=ONE_ELEMENT)
 
 
 def test_a_channel_saturated_in_most_sections_is_named(car):
@@ -245,7 +249,7 @@ def test_a_channel_saturated_in_most_sections_is_named(car):
     wheel[: int(0.9 * wheel.size)] = np.nan  # saturated: the checks make them NaN
     damaged = dataclasses.replace(record, channels={**record.channels, "wheel1_acc": wheel})
     with pytest.warns(IdentificationWarning, match="wheel1_acc usable in [0-2] of 6"):
-        _identify(damaged, truth)
+        _identify(damaged, truth, options=ONE_ELEMENT)
 
 
 def test_a_record_without_vehicle_channels_is_refused(car):
