@@ -43,9 +43,10 @@ def random_vehicle(seed: int, spread: float = 0.2) -> dict:
     return {k: float(rng.uniform(1 - spread, 1 + spread)) for k in VEHICLE_KEYS}
 
 
-def reference_run(car, channels, *, length_m, speeds_kmh, seed):
-    """A reference record of ``car`` (ModelParameters) and its per-section truth."""
-    rng = np.random.default_rng(1000 + seed)
+def reference_run(car, channels, *, length_m, speeds_kmh, seed, roughness_seed=None):
+    """A reference record of ``car`` (ModelParameters) and its per-section truth, the
+    roughness drawn log-uniform in 0.3-3 x fra4 with ``roughness_seed`` (1000 + seed)."""
+    rng = np.random.default_rng(1000 + seed if roughness_seed is None else roughness_seed)
     per_speed = max(round(length_m / len(speeds_kmh) / IDENTIFICATION_SECTIONS.section_length_m), 1)
     route = [
         RouteSection(v / 3.6, float(np.exp(rng.uniform(np.log(0.3), np.log(3.0)))))

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from identification_validation import random_vehicle, reference_run  # same folder
 from ridepsd import monitor_parameters
 from ridepsd.errors import IdentificationWarning
 from ridepsd.estimation.diagnosis import VehicleReference
@@ -51,22 +52,6 @@ FAULTS = {
 HARMLESS = ("secondary_stiffness", 1.05)
 SPEED_BANDS = {"<100": (0, 100), "100-200": (100, 200), ">200": (200, 1e9)}
 ROUTE_SPEEDS_KMH = (40, 70, 90, 110, 140, 160, 190, 220, 250, 280, 300)
-
-
-def random_vehicle(seed: int, spread: float = 0.2) -> dict:
-    rng = np.random.default_rng(seed)
-    keys = (
-        "body_mass",
-        "body_pitch_inertia",
-        "bogie_mass",
-        "bogie_pitch_inertia",
-        "wheelset_mass",
-        "secondary_stiffness",
-        "secondary_damping",
-        "primary_stiffness",
-        "primary_damping",
-    )
-    return {k: float(rng.uniform(1 - spread, 1 + spread)) for k in keys}
 
 
 def route(n_sections: int, seed: int) -> list[RouteSection]:
@@ -143,19 +128,13 @@ def one_vehicle(seed, args, base, base_gains, channels):
     estimator = EstimatorOptions(noise_psd=noise)
     factors = random_vehicle(seed)
     car = apply_factors(base, factors)
-    rng = np.random.default_rng(500 + seed)
-    reference_route = [
-        RouteSection(v / 3.6, float(np.exp(rng.uniform(np.log(0.3), np.log(3.0)))))
-        for v in (60, 120, 200)
-        for _ in range(2)
-    ]
-    record, truth = synthesize_route(
-        reference_route,
-        moving_gains(car),
-        channels=channels,
-        noise_psd=noise,
-        section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
+    record, truth = reference_run(
+        car,
+        channels,
+        length_m=2400.0,
+        speeds_kmh=(60, 120, 200),
         seed=seed,
+        roughness_seed=500 + seed,
     )
     start = time.process_time()
     with warnings.catch_warnings():

@@ -20,15 +20,12 @@ made (``python scripts/physics_ground_truth.py [--fault secondary_damping=0.5]``
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
-
-import numpy as np
 
 from ridepsd import monitor_parameters
 from ridepsd.estimation.parametric import apply_factors
 from ridepsd.estimation.physics import PhysicsOptions, simulate_measured_route
-from ridepsd.estimation.records import MeasuredRecord
+from ridepsd.estimation.records import save_npz
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection
 from ridepsd.progress import ProgressBar
 
@@ -51,17 +48,8 @@ ROUTE_THETAS = (0.5, 1.2, 0.15, 0.8, 0.3, 1.0, 0.09, 0.6)
 OPTIONS = PhysicsOptions(sample_rate_hz=1024.0)
 
 
-def save(record: MeasuredRecord, truth, path: Path, meta: dict) -> None:
-    np.savez_compressed(
-        f"{path}.npz",
-        speed_mps=record.speed_mps.astype(np.float32),
-        **{name: values.astype(np.float32) for name, values in record.channels.items()},
-    )
-    Path(f"{path}.json").write_text(
-        json.dumps(
-            {"sample_rate_hz": record.sample_rate_hz, "truth": truth.to_dict(), **meta}, indent=1
-        )
-    )
+def save(record, truth, path: Path, meta: dict) -> None:
+    save_npz(record, path, {"truth": truth.to_dict(), **meta})
 
 
 def simulate(car, route, length_m, seed, label):

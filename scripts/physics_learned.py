@@ -26,22 +26,10 @@ from ridepsd.errors import IdentificationWarning
 from ridepsd.estimation.diagnosis import learned_options
 from ridepsd.estimation.identify import IDENTIFICATION_SECTIONS, identify_vehicle
 from ridepsd.estimation.models import moving_gains
-from ridepsd.estimation.records import MeasuredRecord
+from ridepsd.estimation.records import load_npz
 from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import section_spectra
-
-
-def load(path: Path, channels):
-    meta = json.loads(Path(f"{path}.json").read_text())
-    data = np.load(f"{path}.npz")
-    record = MeasuredRecord(
-        meta["sample_rate_hz"],
-        0.0,
-        data["speed_mps"].astype(float),
-        {c: data[c].astype(float) for c in channels},
-    )
-    return record, meta
 
 
 def scores(route, meta, fault=None) -> dict:
@@ -91,7 +79,7 @@ def main():
     args = parser.parse_args()
     data = Path(args.data)
     channels = tuple(args.channels.split(","))
-    reference, meta = load(data / "reference", channels)
+    reference, meta = load_npz(data / "reference", channels)
     noise = {c: meta["noise_psd"][c] for c in channels}
     estimator = EstimatorOptions(noise_psd=noise)
     base = monitor_parameters()
@@ -119,7 +107,7 @@ def main():
     }
     options = learned_options(found.identification_table(), estimator)
     gains = moving_gains(found.params)
-    route, route_meta = load(data / "route", channels)
+    route, route_meta = load_npz(data / "route", channels)
     spectra = section_spectra(route)
     result["nominal"] = scores(
         estimate_sections(spectra, moving_gains(base), base, options=estimator), route_meta
@@ -128,7 +116,7 @@ def main():
         estimate_sections(spectra, gains, found.params, options=options), route_meta
     )
     for path in sorted(data.glob("route_*.npz")):
-        record, fault_meta = load(Path(str(path).removesuffix(".npz")), channels)
+        record, fault_meta = load_npz(Path(str(path).removesuffix(".npz")), channels)
         run = estimate_sections(section_spectra(record), gains, found.params, options=options)
         result[path.name.removesuffix(".npz")] = scores(run, fault_meta, fault=fault_meta["fault"])
     print(json.dumps(result, indent=1))

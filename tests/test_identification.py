@@ -29,7 +29,7 @@ from ridepsd.estimation.identify import (
 )
 from ridepsd.estimation.models import moving_gains
 from ridepsd.estimation.parametric import apply_factors
-from ridepsd.estimation.records import MeasuredRecord, write_csv
+from ridepsd.estimation.records import load_npz, write_csv
 from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import section_spectra
@@ -39,18 +39,10 @@ from ridepsd.model.params import load_parameters, read_identification
 CHANNELS = ("body_acc", "bogie1_acc", "wheel1_acc")
 NOISE = {c: DEFAULT_NOISE_PSD[c] for c in CHANNELS}
 ESTIMATOR = EstimatorOptions(noise_psd=NOISE)
-# a car off its drawing in every parameter (none beyond 15 %)
-CAR = {
-    "body_mass": 1.08,
-    "body_pitch_inertia": 0.92,
-    "bogie_mass": 0.95,
-    "bogie_pitch_inertia": 1.06,
-    "wheelset_mass": 1.04,
-    "secondary_stiffness": 1.10,
-    "secondary_damping": 0.85,
-    "primary_stiffness": 0.90,
-    "primary_damping": 1.15,
-}
+PHYSICS = Path(__file__).parent / "data" / "physics_mismatched"
+# a car off its drawing in every parameter (none beyond 15 %): the car of the committed
+# physics-tier data (scripts/physics_ground_truth.py), simulated here in the statistics tier
+CAR = json.loads((PHYSICS / "reference.json").read_text())["vehicle_factors"]
 REFERENCE_THETAS = (1.2, 0.5, 2.0, 0.8, 1.5, 0.6)  # A_v / fra4's, per 400 m
 ROUTE_THETAS = (0.5, 1.2, 0.15, 0.8, 0.3, 1.0, 0.09, 0.6)  # between classes 6 and 3
 
@@ -148,6 +140,38 @@ def _error_db(route, truth) -> np.ndarray:
     return np.array(
         [10 * np.log10(s.roughness.a_v / a) for s, a in zip(route.sections, truth.a_v, strict=True)]
     )
+
+
+# --- the parametric bands --------------------------------------------------------------
+
+
+def test_parametric_bands_equal_the_fixed_model_solved_at_the_changed_parameters():
+    # another computation: the estimator's own bands (fixed_transfer_functions on its
+    # gain grid, interpolated, Welch tables) with the changed car, against the
+    # speed-independent Q grid scaled from the drawing's; the changes reach 5 dB, the
+    # grid's linear interpolation in log f leaves 1e-3 dB (0.02 % of a band)
+    from ridepsd.estimation.models import fixed_gains
+    from ridepsd.estimation.parametric import SectionModel, TransferGrid
+
+    base = monitor_parameters()
+    change = {"secondary_damping": 0.5, "primary_stiffness": 0.8, "bogie_mass": 1.1}
+    changed = apply_factors(base, change)
+    record, _ = synthesize_route(
+        [RouteSection(25.0, 1.0)] * 2, fixed_gains(base), channels=CHANNELS, noise_psd=NOISE
+    )
+    section = section_spectra(record)[0]
+    model = SectionModel(section, fixed_gains(base), TransferGrid(base, CHANNELS), ESTIMATOR)
+    direct = SectionModel(
+        section, fixed_gains(changed), TransferGrid(changed, CHANNELS), ESTIMATOR, changed
+    )
+    for name, (mu, _) in model.expected(1.0, change).items():
+        c = direct.channels[name]
+        exact = c.base_long + c.base_short + c.noise
+        assert np.max(np.abs(10 * np.log10(mu / exact))) < 1e-3, name
+    body = direct.channels["body_acc"]
+    drawing = model.channels["body_acc"]
+    moved = (body.base_long + body.base_short) / (drawing.base_long + drawing.base_short)
+    assert np.max(np.abs(10 * np.log10(moved))) > 3.0  # the change is not small
 
 
 # --- identification ---------------------------------------------------------------
@@ -400,25 +424,10 @@ def test_the_reference_of_an_unidentified_vehicle_is_the_prior():
 
 # --- physics tier ---------------------------------------------------------------------
 
-PHYSICS = Path(__file__).parent / "data" / "physics_mismatched"
-
 
 def _physics(name):
-    meta = json.loads((PHYSICS / f"{name}.json").read_text())  # names hold dots: no suffixes
-    data = np.load(PHYSICS / f"{name}.npz")
-    channels = {c: data[c].astype(float) for c in CHANNELS}
-    record = MeasuredRecord(meta["sample_rate_hz"], 0.0, data["speed_mps"].astype(float), channels)
-    t = meta["truth"]
-    truth = Truth(
-        spectrum=t["spectrum"],
-        start_m=np.array(t["start_m"]),
-        end_m=np.array(t["end_m"]),
-        speed_mps=np.array(t["speed_mps"]),
-        theta=np.array(t["theta"]),
-        a_v=np.array(t["a_v_cm2_rad_per_m"]),
-        true_class=np.array(t["true_class"]),
-    )
-    return record, truth, meta
+    record, meta = load_npz(PHYSICS / name, CHANNELS)  # names hold dots: no suffixes
+    return record, Truth.from_dict(meta["truth"]), meta
 
 
 @pytest.fixture(scope="module")

@@ -1,9 +1,12 @@
 """The 10-dof half vehicle: structure of its matrices and exact hand-solvable cases."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.linalg
 
+from ridepsd import default_parameters
 from ridepsd.model.vehicle import WHEEL_DOFS, vehicle_matrices
 
 FREE = [0, 1, 2, 3, 4, 5]  # body and bogie dofs; the wheels are clamped on a rigid track
@@ -75,3 +78,28 @@ def test_rigid_track_bounce_and_pitch_frequencies_match_hand_formulas(params, ma
     )
     np.testing.assert_allclose(np.sqrt(omega2) / (2 * np.pi), expected, rtol=1e-10)
     assert bounce[0] == pytest.approx(0.93, abs=0.02)  # about 0.93 Hz body bounce
+
+
+def test_sprung_modes_match_the_closed_forms_of_their_limits():
+    # independent references: with a bogie a thousand times lighter the body bounces on
+    # two series springs k = k_s 2 k_p / (k_s + 2 k_p) per bogie, w² = 2 k / M_c; with a
+    # body a thousand times heavier each bogie bounces on k_s + 2 k_p, w² = (k_s + 2 k_p) / M_t;
+    # the bogie's pitch is decoupled by symmetry: w² = 2 k_p l_t² / J_t, zeta =
+    # 2 c_p l_t² / (2 w J_t). Tolerances: the neglected masses' share, 1e-3.
+    from ridepsd.model.vehicle import sprung_modes
+
+    v = default_parameters().vehicle
+    k_s, k_p = v.secondary_stiffness_n_per_m, v.primary_stiffness_n_per_m
+    l_t = 0.5 * v.wheelset_spacing_m
+    light = dataclasses.replace(v, bogie_mass_kg=v.bogie_mass_kg * 1e-3)
+    series = k_s * 2 * k_p / (k_s + 2 * k_p)
+    f_body = np.sqrt(2 * series / v.body_mass_kg) / (2 * np.pi)
+    assert sprung_modes(light)["body_bounce"][0] == pytest.approx(f_body, rel=1e-3)
+    heavy = dataclasses.replace(v, body_mass_kg=v.body_mass_kg * 1e3)
+    f_bogie = np.sqrt((k_s + 2 * k_p) / v.bogie_mass_kg) / (2 * np.pi)
+    assert sprung_modes(heavy)["bogie_bounce"][0] == pytest.approx(f_bogie, rel=1e-3)
+    w = np.sqrt(2 * k_p * l_t**2 / v.bogie_pitch_inertia_kgm2)
+    f, zeta = sprung_modes(v)["bogie_pitch"]
+    assert f == pytest.approx(w / (2 * np.pi), rel=1e-9)
+    zeta_exact = 2 * v.primary_damping_ns_per_m * l_t**2 / (2 * w * v.bogie_pitch_inertia_kgm2)
+    assert zeta == pytest.approx(zeta_exact, rel=1e-9)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.stats
 
-from ridepsd.estimation.identify import section_covariance
+from ridepsd.estimation.identify import CHANNEL_NAMES, section_covariance
 from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
 
 __all__ = [
@@ -185,7 +185,7 @@ class VehicleReference:
     def evidence(self, section, gains, params, options, bands=None) -> SectionEvidence | None:
         """The :class:`SectionEvidence` of ``section`` (None without usable bands);
         ``bands``: the estimator's bands of the section per channel, when computed."""
-        channels = tuple(c for c in section.spectra if c in _VEHICLE_CHANNELS)
+        channels = tuple(c for c in section.spectra if c in CHANNEL_NAMES)
         if not channels:
             return None
         transfer = self._transfer(params, channels)
@@ -266,16 +266,6 @@ class VehicleReference:
     def bands_under(self, evidence: SectionEvidence, diagnosis: FaultDiagnosis) -> dict:
         """{channel: list of BandFit} of the section with the diagnosed factor applied."""
         return evidence.model.bands_at(1.0, {diagnosis.element: diagnosis.factor})
-
-
-_VEHICLE_CHANNELS = (
-    "body_acc",
-    "body_front_acc",
-    "body_rear_acc",
-    "bogie1_acc",
-    "bogie2_acc",
-    "wheel1_acc",
-)
 
 
 def _profile(measured, dof, a, c, iterations: int = 30):

@@ -16,6 +16,7 @@ The spectral estimator then discards every Welch segment that holds a NaN
 
 from __future__ import annotations
 
+import json
 import warnings
 from collections import Counter
 from dataclasses import dataclass, field
@@ -29,9 +30,11 @@ from ridepsd.model.channels import MEASURABLE_CHANNELS
 __all__ = [
     "MeasuredRecord",
     "RecordChecks",
+    "load_npz",
     "mark_bad_samples",
     "read_csv",
     "record_from_samples",
+    "save_npz",
     "write_csv",
 ]
 
@@ -305,3 +308,32 @@ def write_csv(record: MeasuredRecord, path) -> Path:
     formats = ["%.12g"] + ["%.9g"] * (table.shape[1] - 1)  # stamps to 1 us over 1e6 s
     np.savetxt(path, table, fmt=formats, delimiter=",", header=header, comments="")
     return path
+
+
+def save_npz(record: MeasuredRecord, path, meta: dict) -> None:
+    """``record`` as ``<path>.npz`` (speed and channels, float32) and ``<path>.json``
+    (``sample_rate_hz`` and ``meta``): compact ground truth for tests (:func:`load_npz`).
+    ``path`` is the name without suffix (it may hold dots)."""
+    np.savez_compressed(
+        f"{path}.npz",
+        speed_mps=record.speed_mps.astype(np.float32),
+        **{name: values.astype(np.float32) for name, values in record.channels.items()},
+    )
+    Path(f"{path}.json").write_text(
+        json.dumps({"sample_rate_hz": record.sample_rate_hz, **meta}, indent=1)
+    )
+
+
+def load_npz(path, channels=None) -> tuple[MeasuredRecord, dict]:
+    """(record, meta) written by :func:`save_npz`; ``channels``: the ones to read
+    (default all). Starts at 0 s, as written."""
+    meta = json.loads(Path(f"{path}.json").read_text())
+    data = np.load(f"{path}.npz")
+    names = channels or [n for n in data.files if n != "speed_mps"]
+    record = MeasuredRecord(
+        float(meta["sample_rate_hz"]),
+        0.0,
+        data["speed_mps"].astype(float),
+        {name: data[name].astype(float) for name in names},
+    )
+    return record, meta

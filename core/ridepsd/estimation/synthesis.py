@@ -101,20 +101,24 @@ class Truth:
         }
 
     @classmethod
+    def from_dict(cls, data: dict) -> Truth:
+        """From :meth:`to_dict`'s form; KeyError or TypeError when it is not one."""
+        return cls(
+            spectrum=str(data["spectrum"]),
+            start_m=np.asarray(data["start_m"], dtype=float),
+            end_m=np.asarray(data["end_m"], dtype=float),
+            speed_mps=np.asarray(data["speed_mps"], dtype=float),
+            theta=np.asarray(data["theta"], dtype=float),
+            a_v=np.asarray(data["a_v_cm2_rad_per_m"], dtype=float),
+            true_class=np.asarray(data["true_class"], dtype=int),
+            fault=bool(data["fault"]),
+        )
+
+    @classmethod
     def read(cls, path) -> Truth:
         """A truth file (JSON written from :meth:`to_dict`); ValueError if it is not one."""
-        data = json.loads(Path(path).read_text())
         try:
-            return cls(
-                spectrum=str(data["spectrum"]),
-                start_m=np.asarray(data["start_m"], dtype=float),
-                end_m=np.asarray(data["end_m"], dtype=float),
-                speed_mps=np.asarray(data["speed_mps"], dtype=float),
-                theta=np.asarray(data["theta"], dtype=float),
-                a_v=np.asarray(data["a_v_cm2_rad_per_m"], dtype=float),
-                true_class=np.asarray(data["true_class"], dtype=int),
-                fault=bool(data["fault"]),
-            )
+            return cls.from_dict(json.loads(Path(path).read_text()))
         except (KeyError, TypeError) as error:
             raise ValueError(f"{path}: not a truth file ({error!r})") from None
 
