@@ -379,7 +379,9 @@ class SectionModel:
             a_long = c.base_long * _ratio(long, c.fixed_long)
             a_short = c.base_short * _ratio(short, c.fixed_short)
             out[name] = [
-                dataclasses.replace(b, expected_long=float(al), expected_short=float(ash))
+                dataclasses.replace(
+                    b, expected_long=float(al), expected_short=float(ash), rescaled=True
+                )
                 for b, al, ash in zip(c.bands, a_long, a_short, strict=True)
             ]
         return out

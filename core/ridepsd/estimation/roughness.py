@@ -164,7 +164,9 @@ class BandFit:
     (m/s²)²/Hz; ``ratio`` = measured / expected at the configured roughness with its
     chi-square interval (``ratio_low``, ``ratio_high``, at 1 - band_false_alarm) and
     ``deviates`` when 1 lies outside it; ``dof`` includes the model discrepancy
-    ``discrepancy`` (tau², relative variance of the band's model error).
+    ``discrepancy`` (tau², relative variance of the band's model error); ``rescaled``:
+    the expected parts were changed after the Welch tables (another parameter set,
+    :mod:`ridepsd.estimation.parametric`), which then keep their relative covariance.
     """
 
     lower_hz: float
@@ -181,6 +183,7 @@ class BandFit:
     ratio_high: float
     deviates: bool
     discrepancy: float = 0.0
+    rescaled: bool = False
     covariance: WelchCovariance | None = field(default=None, repr=False, compare=False)
     bin_index: np.ndarray | None = field(default=None, repr=False, compare=False)
 
@@ -491,11 +494,11 @@ def band_covariance(bands, theta: float) -> np.ndarray:
     # bands whose expected parts were changed after their Welch tables (a parameter
     # change, :mod:`ridepsd.estimation.parametric`) keep the tables' relative covariance
     mu = np.array([band.expected(theta) for band in bands])
-    expected = {key: welch.expected(theta) for key, welch in first.items()}
-    tabled = np.array([expected[id(band.covariance)][band.bin_index].mean() for band in bands])
-    scale = np.divide(mu, tabled, out=np.ones_like(mu), where=tabled > 0)
-    scale[np.isclose(scale, 1.0, rtol=1e-12, atol=0.0)] = 1.0  # straight from the tables
-    cov *= np.outer(scale, scale)
+    if any(band.rescaled for band in bands):
+        expected = {key: welch.expected(theta) for key, welch in first.items()}
+        tabled = np.array([expected[id(b.covariance)][b.bin_index].mean() for b in bands])
+        scale = np.where([b.rescaled for b in bands], mu / tabled, 1.0)
+        cov *= np.outer(scale, scale)
     # the model's discrepancy: independent between bands
     cov[np.diag_indices_from(cov)] += np.array([band.discrepancy for band in bands]) * mu**2
     return cov
