@@ -46,7 +46,7 @@ def main():
     )
     helper = rclpy.create_node("bench", context=context)
     arrivals = []
-    last_channel = node.channels[-1]
+    last_channel = node.session.channels[-1]
     from std_msgs.msg import Float64 as StdFloat
 
     helper.create_subscription(
@@ -81,7 +81,7 @@ def main():
             {
                 "messages": args.messages,
                 "output_frequencies": int(predictor.frequencies_hz.size),
-                "channels": len(node.channels),
+                "channels": len(node.session.channels),
                 "latency_p50_ms": 1e3 * float(np.percentile(latencies, 50)),
                 "latency_p99_ms": 1e3 * float(np.percentile(latencies, 99)),
                 "cpu_ms_per_update": 1e3 * cpu,

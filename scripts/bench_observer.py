@@ -146,9 +146,9 @@ def main():
             clock.clock = _stamp(t)
             clock_pub.publish(clock)
             spin_until(lambda t=t: node.get_clock().now().nanoseconds >= round(t * 1e9))
-            taken = node.monitor.counts["speed_messages"]
+            taken = node.session.monitor.counts["speed_messages"]
             speed_pub.publish(Float64(data=speed))
-            spin_until(lambda taken=taken: node.monitor.counts["speed_messages"] > taken)
+            spin_until(lambda taken=taken: node.session.monitor.counts["speed_messages"] > taken)
         else:
             header = Header(stamp=_stamp(i / fs), frame_id=what)
             values = record.channels[what][i : i + per]
@@ -163,9 +163,9 @@ def main():
                     scan_time=per / fs,
                     ranges=values.astype(np.float32).tolist(),
                 )
-            taken = node.measured_taken[what]
+            taken = node.session.measured_taken[what]
             pubs[what].publish(message)
-            spin_until(lambda what=what, taken=taken: node.measured_taken[what] > taken)
+            spin_until(lambda what=what, taken=taken: node.session.measured_taken[what] > taken)
         if node.sent["/ride_monitor/track_roughness"] > published:
             spin_until(lambda: len(arrivals) >= node.sent["/ride_monitor/track_roughness"])
             latencies.append(arrivals[-1] - sent)
@@ -192,7 +192,7 @@ def main():
                 "latency_ms_max": round(1e3 * max(latencies), 2),
                 "rss_mb_by_data_s": memory,
                 "observer_counts": {
-                    k: v for k, v in sorted(node.observation.counts.items()) if "batches" not in k
+                    k: v for k, v in sorted(node.session.observation.counts.items()) if "batches" not in k
                 },
             },
             indent=1,

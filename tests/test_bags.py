@@ -216,7 +216,7 @@ def test_a_sqlite3_bag_recorded_elsewhere_is_analysed_like_mcap(input_bag, predi
 
 def test_every_psd_label_names_the_psd_unit_of_its_channel():
     from ridepsd.model.channels import CHANNELS
-    from ridepsd_ros.topics import psd_label
+    from ridepsd.online.outputs import psd_label
 
     # the label once read "[m/s^2^2/Hz]"; a PSD of an acceleration is per m^2/s^4/Hz
     assert psd_label("body_acc") == "body_acc psd [m^2/s^4/Hz] at t=0"

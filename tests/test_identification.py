@@ -387,10 +387,8 @@ def test_a_degraded_damper_is_flagged_named_and_sized(car, learned, element, fac
 def test_online_observation_names_the_element_and_the_node_publishes_it(car, learned):
     # the node's path: samples in batches through the Observation (the same estimator),
     # then the labelled array of ~/vehicle_fault
-    pytest.importorskip("rosbags")
     from ridepsd.online.observer import Observation, ObserverSettings, StreamSpec
-    from ridepsd_ros.measured import section_arrays
-    from ridepsd_ros.topics import FAULT_ELEMENTS, FAULT_KEYS, fault_topic
+    from ridepsd.online.outputs import FAULT_ELEMENTS, FAULT_KEYS, VEHICLE_FAULT, section_outputs
 
     gains, params, options = learned
     faulty = apply_factors(car, {"secondary_damping": 0.5})
@@ -410,7 +408,7 @@ def test_online_observation_names_the_element_and_the_node_publishes_it(car, lea
             found += observation.on_samples(name, t0, 2048.0, x[i : i + 2048])
     last = found[-1]
     assert last.fault and last.diagnosis.element == "secondary_damping"
-    _, values = section_arrays(last)[fault_topic("ride_monitor")]
+    (values,) = [o.values for o in section_outputs(last) if o.name == VEHICLE_FAULT]
     row = dict(zip(FAULT_KEYS, values, strict=True))
     assert FAULT_ELEMENTS[int(row["element"]) - 1] == "secondary_damping"
     assert row["factor_low"] <= row["factor"] <= row["factor_high"]

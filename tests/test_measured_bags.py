@@ -13,12 +13,11 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ridepsd.estimation.synthesis import Truth
-from ridepsd.online.observer import Observation
+from ridepsd.online.outputs import ROUGHNESS, section_outputs
 from ridepsd.online.predictor import Predictor, PredictorConfig
 from ridepsd_ros.bags import TYPESTORE, analyze_bag, read_messages
 from ridepsd_ros.main_job import run
-from ridepsd_ros.measured import gain_source, observer_settings, section_arrays
-from ridepsd_ros.measured_bags import read_measured_inputs
+from ridepsd_ros.measured_bags import read_measured_inputs, with_bag_inputs
 from ridepsd_ros.topics import measured_output_topics, output_topics, roughness_topic
 
 BAGS = Path(__file__).resolve().parent.parent / "bags"
@@ -39,10 +38,9 @@ def predictor(params, tmp_path_factory):
     return Predictor(params, CONFIG, cache_dir=tmp_path_factory.mktemp("cache")).prepare(jobs=2)
 
 
-def _observation(predictor, bag):
-    inputs = read_measured_inputs(bag)
-    gains = gain_source(predictor, inputs)
-    return inputs, Observation(observer_settings(inputs), gains, predictor.params)
+def _config(bag):
+    """The node's defaults with the bag's sensors (what `ridepsd bag analyze` takes)."""
+    return with_bag_inputs({}, bag)
 
 
 def _inside(estimates, truth):
@@ -66,9 +64,7 @@ def test_bundled_bags_name_their_sensors_and_truth():
 
 
 def _offline(predictor, bag, out):
-    inputs, observation = _observation(predictor, bag)
-    analysis = analyze_bag(bag, out, predictor, observation=observation, measured=inputs)
-    return analysis.estimates
+    return analyze_bag(bag, out, predictor, config=_config(bag)).estimates
 
 
 def test_healthy_bag_estimates_hold_the_truth_and_raise_no_fault(predictor, tmp_path):
@@ -102,10 +98,8 @@ def _decoded(path, topics):
 
 
 def _assert_live_equals_offline(bag, predictor, tmp_path):
-    inputs, observation = _observation(predictor, bag)
-    offline = analyze_bag(
-        bag, tmp_path / "offline", predictor, observation=observation, measured=inputs
-    )
+    inputs = read_measured_inputs(bag)
+    offline = analyze_bag(bag, tmp_path / "offline", predictor, config=_config(bag))
     live = run(bag, tmp_path / "live", predictor, rate=1000.0, stream=io.StringIO())
     assert live.measured_counts == offline.measured_counts  # every sample, every reason
     assert live.counts == offline.counts
@@ -149,7 +143,7 @@ def test_live_node_publishes_per_section_what_the_core_estimates(predictor, tmp_
     # and those arrays are the core's estimate of each section, to the last bit
     published = _decoded(tmp_path / "live" / "outputs", [roughness_topic("ride_monitor")])
     for (_, _, data), estimate in zip(published, offline.estimates, strict=True):
-        _dims, values = section_arrays(estimate)[roughness_topic("ride_monitor")]
+        (values,) = [o.values for o in section_outputs(estimate) if o.name == ROUGHNESS]
         np.testing.assert_array_equal(data, values)
     # no class input in the bag: the predictions follow the estimated class
     assert live.counts["class_estimates"] == 12
@@ -252,7 +246,7 @@ def test_a_car_body_sensor_off_the_centre_needs_the_pivot_channels(predictor):
 
 
 def test_only_the_car_body_sensor_may_be_placed():
-    from ridepsd_ros.measured import MeasuredInput
+    from ridepsd.online.config import MeasuredInput
 
     with pytest.raises(ValueError, match="only the car body"):
         MeasuredInput("wheel1_acc", "/w", "batch", "w", 2048.0, position_m=1.0)

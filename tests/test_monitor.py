@@ -77,8 +77,8 @@ def test_standstill_publishes_no_spectrum_and_moving_off_republishes():
 def test_speeds_beyond_the_grid_are_reported_and_counted():
     monitor = _running()
     decision = monitor.on_speed(1.0, 120.0)  # 432 km/h, below the absurd limit
-    assert decision.action == "beyond_grid" and "outside the predictor grid" in decision.reason
-    assert monitor.counts["rejected_beyond_grid"] == 1
+    assert decision.action == "outside_grid" and "outside the predictor grid" in decision.reason
+    assert monitor.counts["rejected_outside_grid"] == 1
 
 
 def test_inputs_go_stale_after_the_timeout():

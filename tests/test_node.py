@@ -126,7 +126,7 @@ class Harness:
 
     def settle(self):
         """Spin until every pending input is taken (nothing else is outstanding then)."""
-        counts = self.node.monitor.counts
+        counts = self.node.session.monitor.counts
         sent = self.sent_inputs
         assert self.spin_until(lambda: counts["speed_messages"] + counts["class_messages"] >= sent)
         for _ in range(5):  # and let the outputs of the last one arrive
@@ -152,7 +152,7 @@ def test_published_spectra_and_stds_equal_the_predictor_query(harness, predictor
     harness.send_speed(110 / 3.6)
     assert harness.spin_until(lambda: harness.received["std"] and harness.received["psd"])
     expected = predictor.query(110 / 3.6, 5)
-    channels = harness.node.channels
+    channels = harness.node.session.channels
     std = harness.received["std"][-1]
     assert std.layout.dim[0].label.endswith(",".join(channels))
     np.testing.assert_allclose(
@@ -179,8 +179,8 @@ def test_diagnostics_warn_when_the_sperling_index_passes_its_limit(harness):
     harness.node.set_parameters([Parameter("limit_sperling_wz", value=3.2)])
     harness.send_class(1)
     harness.send_speed(110 / 3.6)
-    assert harness.spin_until(lambda: harness.node.last_result is not None)
-    wz = harness.node.last_result.indicators.sperling_wz
+    assert harness.spin_until(lambda: harness.node.session.last_result is not None)
+    wz = harness.node.session.last_result.indicators.sperling_wz
     assert 3.2 < wz < 3.45
     status = harness.next_diagnostics()
     assert status.level == status.WARN
@@ -207,25 +207,25 @@ def test_a_late_joiner_receives_the_frequency_axis(harness, predictor):
         (math.inf, "rejected_speed_not_finite"),
         (-5.0, "rejected_speed_negative"),
         (1000.0, "rejected_speed_absurd"),
-        (60.0, "rejected_beyond_grid"),
+        (60.0, "rejected_outside_grid"),
     ],
 )
 def test_bad_speeds_publish_nothing_and_are_counted(harness, speed, counter):
     harness.send_class(6)
     harness.send_speed(speed)
-    assert harness.spin_until(lambda: harness.node.monitor.counts[counter] == 1)
+    assert harness.spin_until(lambda: harness.node.session.monitor.counts[counter] == 1)
     harness.settle()
     assert harness.received["std"] == []
 
 
 def test_bad_class_is_counted_and_the_last_good_class_kept(harness):
     harness.send_class(6)
-    harness.spin_until(lambda: harness.node.monitor.track_class == 6)
+    harness.spin_until(lambda: harness.node.session.monitor.track_class == 6)
     harness.send_class(9)
     assert harness.spin_until(
-        lambda: harness.node.monitor.counts["rejected_class_out_of_range"] == 1
+        lambda: harness.node.session.monitor.counts["rejected_class_out_of_range"] == 1
     )
-    assert harness.node.monitor.track_class == 6
+    assert harness.node.session.monitor.track_class == 6
 
 
 def test_standstill_publishes_no_spectrum_and_says_so(harness):
@@ -256,15 +256,15 @@ def test_invalid_parameters_are_refused_with_a_reason(harness):
     results = harness.node.set_parameters([Parameter("max_speed_mps", value=20.0)])
     assert not results[0].successful and "max_speed_mps" in results[0].reason
     assert harness.node.set_parameters([Parameter("speed_hysteresis_mps", value=1.0)])[0].successful
-    assert harness.node.monitor.settings.speed_hysteresis_mps == 1.0
+    assert harness.node.session.monitor.settings.speed_hysteresis_mps == 1.0
 
 
 def test_nothing_is_published_before_a_class_arrives(harness):
     harness.send_speed(110 / 3.6)
-    assert harness.spin_until(lambda: harness.node.monitor.speed_mps is not None)
+    assert harness.spin_until(lambda: harness.node.session.monitor.speed_mps is not None)
     harness.settle()
     assert harness.received["std"] == []
-    assert harness.node.last_decision.action == "waiting"
+    assert harness.node.session.last_decision.action == "waiting"
 
 
 def test_updates_faster_than_the_rate_limit_are_held_and_counted(harness):
@@ -273,7 +273,7 @@ def test_updates_faster_than_the_rate_limit_are_held_and_counted(harness):
     harness.send_speed(105 / 3.6)
     assert harness.spin_until(lambda: len(harness.received["std"]) == 1)
     harness.send_speed(115 / 3.6)  # at the same (simulated) time as the last publication
-    assert harness.spin_until(lambda: harness.node.monitor.counts["rate_limited"] >= 1)
+    assert harness.spin_until(lambda: harness.node.session.monitor.counts["rate_limited"] >= 1)
     assert len(harness.received["std"]) == 1
     # the pending change goes out with the next input after the interval
     harness.advance(0.6)

@@ -71,17 +71,40 @@ def test_node_help_prints_help_instead_of_starting(tmp_path):
 
 @pytest.mark.parametrize(
     "parameter",
-    ["max_rate_hz:=-1.0", "limit_sperling_wz:=fast", "precompute_jobs:=0", "max_rate_hz:=10"],
+    ["max_rate_hz:=-1.0", "limit_sperling_wz:=fast", "precompute_jobs:=0", "max_rat_hz:=1.0"],
 )
 def test_a_bad_node_parameter_is_one_line_and_exit_2(tmp_path, parameter):
-    # out of range, a word for a number, an integer for a float: rclpy's exceptions used
-    # to end in a traceback with exit 1
+    # out of range, a word for a number, a typo: rclpy's exceptions used to end in a
+    # traceback with exit 1
     pytest.importorskip("rclpy")
     done = _node("--ros-args", "-p", parameter, log_dir=str(tmp_path))
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("ridepsd-node: error:")
     assert parameter.split(":=")[0] in lines[0]
+
+
+def test_an_integer_for_a_float_parameter_is_taken_as_a_yaml_file_writes_it(wide_predictor):
+    # `max_rate_hz: 10` in a YAML file used to end in rclpy's InvalidParameterTypeException
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.parameter import Parameter
+
+    from ridepsd_ros.node import RideMonitorNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = RideMonitorNode(
+            predictor=wide_predictor,
+            context=context,
+            parameter_overrides=[Parameter("max_rate_hz", value=10)],
+        )
+        assert node.session.monitor.settings.max_rate_hz == 10.0
+        assert isinstance(node.session.config["max_rate_hz"], float)
+        node.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 def test_a_plot_of_an_analysis_with_nothing_published_is_drawn(tmp_path):

@@ -1,7 +1,8 @@
 """``ridepsd bag`` (also ``ridepsd-bag``): bag tools.
 
 ridepsd-bag generate DIR
-ridepsd-bag analyze IN_BAG --out OUT_BAG [--speed-topic /speed] [--class-topic /track_class]
+ridepsd-bag analyze IN_BAG --out OUT_BAG [--params-file NODE_YAML] [--params TOML]
+                    [--speed-topic /speed] [--class-topic /track_class]
                     [--solver period|harmonic] [--speeds SPEEDS] [--cache-dir DIR]
 ridepsd-bag analyze-many 'GLOB' --out DIR [--scheduler ADDRESS] [--workers N] [same options]
 ridepsd-bag play IN_BAG [--rate R] [--loop]
@@ -16,16 +17,15 @@ import sys
 from pathlib import Path
 
 from ridepsd.errors import route_warnings
-from ridepsd.estimation.diagnosis import learned_options
-from ridepsd.estimation.roughness import EstimatorOptions
-from ridepsd.model.params import ParameterError, load_parameters, read_identification
-from ridepsd.model.spectra import check_spectrum_family
+from ridepsd.model.params import ParameterError
+from ridepsd.online.config import MonitorConfig
 from ridepsd.online.predictor import DEFAULT_SPEEDS
+from ridepsd.online.session import MonitorSession, build_predictor
 from ridepsd.progress import ProgressBar
+from ridepsd.solvers.moving import SOLVERS
 
 from .bags import BagError, analyze_bag, plot_analysis, read_inputs, write_demo_bags
-from .measured import gain_source, observer_settings
-from .measured_bags import estimate_summary, read_measured_inputs, write_estimate
+from .measured_bags import estimate_summary, with_bag_inputs, write_estimate
 
 __all__ = ["main"]
 
@@ -62,11 +62,16 @@ def main(argv: list[str] | None = None) -> int:
     many.add_argument("--scheduler", help="Dask scheduler address (default: a local cluster)")
     many.add_argument("--workers", type=int, help="local cluster workers (default: cores)")
     for sub in (analyze, many):
+        sub.add_argument(
+            "--params-file",
+            help="the node's own parameter YAML (ros__parameters): offline runs as the node "
+            "does with it; the options below override it",
+        )
         sub.add_argument("--speed-topic", default="/speed")
         sub.add_argument("--class-topic", default="/track_class")
-        sub.add_argument("--spectrum", default="fra", help="'fra', 'fra_only' or a name")
-        sub.add_argument("--solver", choices=["period", "harmonic"], default="harmonic")
-        sub.add_argument("--speeds", default=DEFAULT_SPEEDS, help="predictor speed grid, km/h")
+        sub.add_argument("--spectrum", help="'fra', 'fra_only' or a name (default 'fra')")
+        sub.add_argument("--solver", choices=SOLVERS, help="default 'harmonic'")
+        sub.add_argument("--speeds", help=f"predictor speed grid, km/h (default {DEFAULT_SPEEDS})")
         sub.add_argument("--cache-dir")
     play = commands.add_parser("play", help="publish a bag with its original timing")
     play.add_argument("in_bag")
@@ -95,51 +100,39 @@ def main(argv: list[str] | None = None) -> int:
             for path in written:
                 print(f"wrote {path}")
             return 0
-        from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh
-
-        config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
+        values = _values(args)
         if args.command == "analyze-many":
-            return _analyze_many(args, config)
+            return _analyze_many(args, MonitorConfig.from_values(values))
         # everything that can be checked is checked before the (long) precompute
         inputs = read_inputs(args.in_bag, args.speed_topic, args.class_topic)
-        measured = read_measured_inputs(args.in_bag)
         if inputs.damage:
             print(f"ridepsd-bag: warning: {inputs.damage}", file=sys.stderr)
         if Path(args.out).exists():
             raise BagError(f"{args.out} exists; choose another output path")
-        params = load_parameters(args.params) if args.params else None
-        predictor = Predictor(params, config=config, cache_dir=args.cache_dir)
+        config = with_bag_inputs(values, args.in_bag)
+        predictor = build_predictor(config)
         problem = predictor.check_cache()
         if problem:
             raise BagError(f"{problem}; give a writable folder with --cache-dir")
-        check_spectrum_family(args.spectrum)
-        observation = None
-        if measured:  # the predictor must give what the sensors measure
-            from ridepsd.online.observer import Observation
-
-            estimator = learned_options(
-                read_identification(args.params) if args.params else None, EstimatorOptions()
-            )
-            settings = observer_settings(measured, estimator=estimator)
-            gains = gain_source(predictor, measured)
-            observation = Observation(settings, gains, predictor.params)
+        MonitorSession(config, predictor)  # the measured channels fit the predictor
         with ProgressBar(0, "precompute", "speeds") as bar:
             predictor.prepare(jobs=args.jobs, progress=bar.progress)
         analysis = analyze_bag(
             args.in_bag,
             args.out,
             predictor,
+            config=config,
             inputs=inputs,
-            observation=observation,
-            measured=measured,
-            **_analysis_options(args),
+            speed_topic=args.speed_topic,
+            class_topic=args.class_topic,
         )
         plot = args.out.rstrip("/") + ".png"
         plot_analysis(analysis, plot)
         print(f"{len(analysis.rows)} publications; counts {analysis.counts}")
         written = [args.out, f"{args.out}.csv", f"{args.out}.json", plot]
         if analysis.estimates:
-            written += write_estimate(analysis, settings, args.in_bag, args.out + ".estimate")
+            estimate = args.out + ".estimate"
+            written += write_estimate(analysis, analysis.settings, args.in_bag, estimate)
             print(estimate_summary(analysis, args.in_bag))
         print("wrote " + ", ".join(str(w) for w in written))
         return 0
@@ -148,13 +141,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-def _analysis_options(args) -> dict:
-    """Keyword arguments of :func:`analyze_bag` from the command line."""
-    return {
-        "spectrum_family": args.spectrum,
-        "speed_topic": args.speed_topic,
-        "class_topic": args.class_topic,
-    }
+# command-line options that set one of the node's settings
+_OPTION_SETTINGS = {
+    "params": "params_file",
+    "spectrum": "spectrum",
+    "solver": "solver",
+    "speeds": "speeds_kmh",
+    "cache_dir": "cache_dir",
+}
+
+
+def _values(args) -> dict:
+    """The node's settings of an analysis: the --params-file YAML's, then the options."""
+    values = MonitorConfig.from_yaml(args.params_file).changed() if args.params_file else {}
+    for option, name in _OPTION_SETTINGS.items():
+        if getattr(args, option, None) is not None:
+            values[name] = getattr(args, option)
+    return values
 
 
 def _analyze_many(args, config) -> int:
@@ -165,10 +168,9 @@ def _analyze_many(args, config) -> int:
         args.pattern,
         args.out,
         config,
-        cache_dir=args.cache_dir,
         scheduler=args.scheduler,
         workers=args.workers,
-        options=_analysis_options(args),
+        topics={"speed_topic": args.speed_topic, "class_topic": args.class_topic},
         progress=bar.progress,
     )
     bar.close()

@@ -11,9 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ridepsd.online.observer import Observer
+from ridepsd.online.session import observer_settings
 
 from .bags import all_events
-from .measured import InputRejected, observer_settings, samples_of
+from .measured import InputRejected, samples_of
 from .measured_bags import read_measured_inputs
 
 __all__ = ["accepts", "sections"]

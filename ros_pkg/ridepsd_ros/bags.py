@@ -3,10 +3,10 @@
 - :func:`write_demo_bags` writes the repository's ``bags/``: deterministic rosbag2
   MCAP bags of ``speed`` (Float64, m/s, 10 Hz) and ``track_class`` (UInt8, 1 Hz) as a
   train-monitoring stack records them.
-- :func:`analyze_bag` feeds a bag's inputs through the same decision logic as the node
-  (:class:`ridepsd.online.monitor.Monitor`, with the node's spectrum mapping) and the core
-  :class:`ridepsd.online.predictor.Predictor`, and writes an output bag with the node's topics
-  and types stamped with the input times, plus a CSV and JSON summary and a plot.
+- :func:`analyze_bag` feeds a bag's inputs through the node's own session
+  (:class:`ridepsd.online.session.MonitorSession`, configured as the node is) and writes an
+  output bag with the node's topics and types stamped with the input times, plus a CSV
+  and JSON summary and a plot.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,21 +24,21 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from ridepsd.indicators.ride import COMFORT_TOPICS
-from ridepsd.model.spectra import spectrum_for_class
-from ridepsd.online.monitor import Monitor, MonitorSettings
+from ridepsd.online.config import MonitorConfig
+from ridepsd.online.health import Level
+from ridepsd.online.outputs import STD, Output
+from ridepsd.online.session import MonitorSession
 
-from .measured import observe, section_arrays
+from .measured import take
 from .topics import (
     ARRAY,
     FLOAT64,
-    FREQUENCY_LABEL,
     UINT8,
     measured_output_topics,
     output_topics,
-    psd_label,
-    std_label,
-    unloading_label,
+    resolve,
 )
+from .topics import topic as topic_of
 
 __all__ = [
     "BagError",
@@ -85,8 +86,6 @@ def write_input_bag(
     (time s, class) on ``/track_class``, times from a fixed epoch (replaced if present)."""
     path = Path(path)
     if path.exists():
-        import shutil
-
         shutil.rmtree(path)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         speed = writer.add_connection("/speed", FLOAT64, typestore=TYPESTORE)
@@ -160,6 +159,7 @@ class Analysis:
     damage: str | None = None  # a truncated input bag: where it ended
     estimates: list = field(default_factory=list)  # measured sections (SectionEstimate)
     measured_counts: dict = field(default_factory=dict)
+    settings: object = None  # the measured sections' ObserverSettings
 
 
 @dataclass(frozen=True)
@@ -309,8 +309,9 @@ def read_inputs(path: str | Path, speed_topic="/speed", class_topic="/track_clas
 
 def all_events(path: Path, speed_topic: str, class_topic: str, measured: dict) -> list:
     """Speed, class and measured messages of a bag in bag order: (stamp ns, kind, value),
-    the measured value being (MeasuredInput, decoded message)."""
-    by_topic = {spec.topic: spec for spec in measured.values()}
+    the measured value being (MeasuredInput, decoded message); the inputs' topics are
+    resolved as the node at the root namespace resolves them."""
+    by_topic = {resolve(spec.topic): spec for spec in measured.values()}
     events = []
     for topic, msgtype, stamp, raw in read_messages(path).messages:
         if topic == speed_topic:
@@ -323,161 +324,113 @@ def all_events(path: Path, speed_topic: str, class_topic: str, measured: dict) -
     return events
 
 
+def _cdr(output: Output) -> bytes:
+    """An output serialized as the node publishes it (Float64 or Float64MultiArray)."""
+    if output.scalar:
+        return TYPESTORE.serialize_cdr(TYPESTORE.types[FLOAT64](data=output.values), FLOAT64)
+    types = TYPESTORE.types
+    sizes = [size for _, size in output.dims]
+    layout = types["std_msgs/msg/MultiArrayLayout"](
+        dim=[
+            types["std_msgs/msg/MultiArrayDimension"](
+                label=label, size=size, stride=int(np.prod(sizes[k:]))
+            )
+            for k, (label, size) in enumerate(output.dims)
+        ],
+        data_offset=0,
+    )
+    message = types[ARRAY](layout=layout, data=np.ascontiguousarray(output.values, dtype=float))
+    return TYPESTORE.serialize_cdr(message, ARRAY)
+
+
+def _row(session: MonitorSession, stamp: int, first_stamp: int) -> dict:
+    """The CSV row of the session's latest publication."""
+    result, publication, channels = session.last_result, session.last_publication, session.channels
+    peaks = result.indicators.unloading_peaks()
+    return {
+        "time_s": stamp * 1e-9 - first_stamp * 1e-9,
+        "speed_mps": publication.speed_mps,
+        "track_class": publication.track_class,
+        **{f"{c}_std_mean": result.channels[c].period_std.mean for c in channels},
+        **result.indicators.comfort_values(),
+        "unloading_ratio_peak": max(peaks.values(), default=None),
+        "level": Level(publication.level).name,
+    }
+
+
 def analyze_bag(
     in_bag: str | Path,
     out_bag: str | Path,
-    predictor,
-    settings: MonitorSettings | None = None,
-    spectrum_family: str = "fra",
+    predictor=None,
+    *,
+    config: MonitorConfig | None = None,
     speed_topic: str = "/speed",
     class_topic: str = "/track_class",
-    node_name: str = "ride_monitor",
     inputs: BagInputs | None = None,
-    observation=None,
-    measured: dict | None = None,
 ) -> Analysis:
     """Analyse a bag's inputs offline and write the node's outputs (see module docstring).
 
-    With ``measured`` (channel -> :class:`~ridepsd_ros.measured.MeasuredInput`) and an
-    ``observation`` (:class:`ridepsd.online.observer.Observation`), the bag's measured
-    messages are observed too, exactly as the node takes them: every section estimate is
-    written to the node's per-section topics and its class becomes the predictions' class
-    while there is no class input (:attr:`Analysis.estimates`).
+    The bag's messages go through a :class:`ridepsd.online.session.MonitorSession` of
+    ``config`` (the node's parameters, :class:`ridepsd.online.config.MonitorConfig`;
+    default: the node's defaults) serving ``predictor`` (default: built from ``config``;
+    it must be prepared), as the live node's do. With measured channels in ``config``,
+    their messages are observed: every section estimate is written to the node's
+    per-section topics and its class becomes the predictions' class while there is no
+    class input (:attr:`Analysis.estimates`).
 
     The output bag is written under ``<out_bag>.partial/`` and moved at the end: a
     failed analysis leaves no output bag behind. Also writes ``<out_bag>.csv`` (one row
     per publication: time, speed, class, period-mean std per channel, comfort indices,
-    the largest expected wheel-unloading peak) and ``<out_bag>.json`` (counters, maxima).
+    the largest expected wheel-unloading peak, the health level) and ``<out_bag>.json``
+    (counters, maxima).
     """
     in_bag, out_bag = Path(in_bag), Path(out_bag)
     inputs = inputs or read_inputs(in_bag, speed_topic, class_topic)
-    events = inputs.events
-    measured = measured if observation is not None else None
-    if measured:
-        events = all_events(in_bag, speed_topic, class_topic, measured)
-    settings = settings or MonitorSettings(
-        grid_mps=(float(predictor.speeds_mps[0]), float(predictor.speeds_mps[-1]))
-    )
-    monitor = Monitor(settings)
-    channels = tuple(predictor.config.channels)
+    session = MonitorSession(config or MonitorConfig.from_values({}), predictor, history=None)
+    measured = session.config.measured_inputs()
+    events = all_events(in_bag, speed_topic, class_topic, measured) if measured else inputs.events
     if out_bag.exists():
         raise BagError(f"{out_bag} exists; choose another output path")
     # written in a scratch folder under the final name (the MCAP file inside is named
     # after its bag), moved into place at the end
     scratch = out_bag.with_name(out_bag.name + ".partial")
     if scratch.exists():
-        import shutil
-
         shutil.rmtree(scratch)
     scratch.mkdir()
     partial = scratch / out_bag.name
     analysis = Analysis()
-    Array = TYPESTORE.types[ARRAY]
-    Layout = TYPESTORE.types["std_msgs/msg/MultiArrayLayout"]
-    Dim = TYPESTORE.types["std_msgs/msg/MultiArrayDimension"]
-    Float64 = TYPESTORE.types[FLOAT64]
-
-    def table(dims, values):
-        values = np.ascontiguousarray(values, dtype=np.float64)
-        sizes = [size for _, size in dims]
-        layout = Layout(
-            dim=[
-                Dim(label=label, size=size, stride=int(np.prod(sizes[k:])))
-                for k, (label, size) in enumerate(dims)
-            ],
-            data_offset=0,
-        )
-        return TYPESTORE.serialize_cdr(Array(layout=layout, data=values), ARRAY)
-
-    def array(values, label):
-        return table([(label, np.size(values))], values)
-
+    first_stamp = events[0][0] if events else START_NS
+    types = {**output_topics(session.channels), **measured_output_topics(measured)}
     with Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        base = f"/{node_name}"
-        connection = {
-            topic: writer.add_connection(topic, msgtype, typestore=TYPESTORE)
-            for topic, msgtype in {
-                **output_topics(channels, node_name),
-                **(measured_output_topics(measured, node_name) if measured else {}),
-            }.items()
-        }
-        frequencies = connection[f"{base}/frequencies"]
-        psd = {c: connection[f"{base}/psd/{c}"] for c in channels}
-        std = connection[f"{base}/std"]
-        std_each = {c: connection[f"{base}/std/{c}"] for c in channels}
-        comfort = {name: connection[f"{base}/comfort/{name}"] for name in COMFORT_TOPICS}
-        unloading = connection[f"{base}/comfort/unloading_ratio_peak"]
-        first_stamp = events[0][0] if events else START_NS
-        writer.write(frequencies, first_stamp, array(predictor.frequencies_hz, FREQUENCY_LABEL))
+        connection = {t: writer.add_connection(t, m, typestore=TYPESTORE) for t, m in types.items()}
 
-        def publish(stamp, decision):
-            if decision.publish:
-                predict(stamp, decision)
+        def write(outputs, stamp=None):
+            for output in outputs:
+                when = output.stamp_ns if stamp is None else stamp
+                writer.write(connection[topic_of(output.name)], when, _cdr(output))
+                if output.name == STD:
+                    analysis.rows.append(_row(session, when, first_stamp))
 
-        def observed(stamp, clock_s, estimates):
-            """As the node: outputs stamped with the causing message, the monitor at the
-            node's clock (the bag time of the last speed or class message: the replay
-            publishes /clock before those only)."""
-            for estimate in estimates:
-                analysis.estimates.append(estimate)
-                for topic, (dims, values) in section_arrays(estimate, node_name).items():
-                    writer.write(connection[topic], stamp, table(dims, values))
-                cls = estimate.roughness.most_probable_class
-                publish(stamp, monitor.on_estimated_class(clock_s, cls))
-
-        def predict(stamp, decision):
-            time_s = stamp * 1e-9
-            result = predictor.query(
-                decision.speed_mps, spectrum_for_class(spectrum_family, decision.track_class)
-            )
-            for c in channels:
-                writer.write(psd[c], stamp, array(result.psd(c), psd_label(c)))
-            means = [result.channels[c].period_std.mean for c in channels]
-            writer.write(std, stamp, array(means, std_label(channels)))
-            for c, value_c in zip(channels, means, strict=True):
-                writer.write(
-                    std_each[c], stamp, TYPESTORE.serialize_cdr(Float64(data=value_c), FLOAT64)
-                )
-            comfort_values = result.indicators.comfort_values()
-            for name, value_c in comfort_values.items():
-                writer.write(
-                    comfort[name], stamp, TYPESTORE.serialize_cdr(Float64(data=value_c), FLOAT64)
-                )
-            peaks = result.indicators.unloading_peaks()
-            if peaks:
-                writer.write(unloading, stamp, array(list(peaks.values()), unloading_label(peaks)))
-            analysis.rows.append(
-                {
-                    "time_s": time_s - first_stamp * 1e-9,
-                    "speed_mps": decision.speed_mps,
-                    "track_class": decision.track_class,
-                    **{f"{c}_std_mean": m for c, m in zip(channels, means, strict=True)},
-                    **comfort_values,
-                    "unloading_ratio_peak": max(peaks.values(), default=None),
-                }
-            )
-
-        clock_s = 0.0
+        write([session.frequencies()], first_stamp)
+        clock_s = 0.0  # the node's clock: the replay publishes /clock before speed and class
         for stamp, kind, value in events:
-            time_s = stamp * 1e-9
             if kind == "speed":
-                clock_s = time_s
-                publish(stamp, monitor.on_speed(time_s, float(value)))
-                if measured:
-                    observed(stamp, clock_s, observation.on_speed(time_s, float(value)))
+                clock_s = stamp * 1e-9
+                write(session.on_speed(clock_s, float(value), stamp))
             elif kind == "class":
-                clock_s = time_s
-                publish(stamp, monitor.on_class(time_s, int(value)))
+                clock_s = stamp * 1e-9
+                write(session.on_class(clock_s, int(value), stamp))
             else:
-                spec, message = value
-                observed(stamp, clock_s, observe(observation, spec, message))
-    analysis.counts = dict(sorted(monitor.counts.items()))
-    if measured:
-        analysis.measured_counts = dict(sorted(observation.counts.items()))
+                write(take(session, *value, clock_s, stamp))
+    analysis.counts = dict(sorted(session.monitor.counts.items()))
+    if session.observation is not None:
+        analysis.measured_counts = dict(sorted(session.observation.counts.items()))
+        analysis.estimates = list(session.recent_estimates)
+        analysis.settings = session.observation.settings
     analysis.damage = inputs.damage
     partial.rename(out_bag)
     scratch.rmdir()
-    _write_summary(out_bag, analysis, channels)
+    _write_summary(out_bag, analysis, session.channels)
     return analysis
 
 
@@ -489,6 +442,7 @@ def _write_summary(out_bag: Path, analysis: Analysis, channels) -> None:
         *[f"{c}_std_mean" for c in channels],
         *COMFORT_TOPICS,
         "unloading_ratio_peak",
+        "level",
     ]
     with Path(f"{out_bag}.csv").open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)

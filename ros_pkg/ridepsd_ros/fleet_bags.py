@@ -28,11 +28,15 @@ from pathlib import Path
 import numpy as np
 
 from ridepsd.app.fleet import dask_client
+from ridepsd.indicators import limits
 from ridepsd.indicators.ride import COMFORT_TOPICS
+from ridepsd.online.config import MonitorConfig
 from ridepsd.online.predictor import Predictor, PredictorConfig, precompute_speed
+from ridepsd.online.session import build_predictor
 from ridepsd.online.workers import single_blas_thread
 
 from .bags import BagError, analyze_bag, plot_analysis
+from .measured_bags import with_bag_inputs
 
 __all__ = ["FleetLimits", "FleetReport", "analyze_many", "bag_key"]
 
@@ -43,8 +47,8 @@ _PREDICTORS: dict = {}  # per worker process: (config, cache dir) -> loaded Pred
 class FleetLimits:
     """Limits of the "time above" columns: Sperling Wz and expected peak dP/P0."""
 
-    sperling_wz: float = 2.75
-    unloading_ratio_peak: float = 0.6
+    sperling_wz: float = limits.SPERLING_WZ
+    unloading_ratio_peak: float = limits.UNLOADING_RATIO
 
 
 @dataclass
@@ -65,10 +69,10 @@ def bag_key(path: str | Path, root: Path) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", relative).strip("_.") or "bag"
 
 
-def _predictor(config: PredictorConfig, cache_dir: str) -> Predictor:
-    key = (config, cache_dir)
+def _predictor(config: MonitorConfig) -> Predictor:
+    key = tuple(sorted(config.values.items()))
     if key not in _PREDICTORS:
-        predictor = Predictor(config=config, cache_dir=cache_dir).prepare()
+        predictor = build_predictor(config).prepare()
         if not predictor.ready:
             raise RuntimeError("the predictor cache is incomplete on this worker")
         _PREDICTORS[key] = predictor
@@ -86,7 +90,7 @@ def _is_bag(path: Path) -> bool:
     return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix == ".mcap"
 
 
-def analyze_one(bag: str, target: str, config: PredictorConfig, cache_dir: str, options: dict):
+def analyze_one(bag: str, target: str, config: MonitorConfig, topics: dict):
     """Task body: analyse one bag into ``target`` (a folder); returns the done record or
     raises. Clears what an earlier failed attempt left there. One BLAS thread, as the
     precompute's workers (a worker per core already)."""
@@ -97,7 +101,8 @@ def analyze_one(bag: str, target: str, config: PredictorConfig, cache_dir: str, 
     target_dir.mkdir(parents=True)
     out = target_dir / "analysis"
     try:
-        analysis = analyze_bag(bag, out, _predictor(config, cache_dir), **options)
+        bag_config = with_bag_inputs(config.changed(), bag)
+        analysis = analyze_bag(bag, out, _predictor(config), config=bag_config, **topics)
         plot_analysis(analysis, f"{out}.png")
     except Exception as error:
         (target_dir / "error.txt").write_text(f"{type(error).__name__}: {error}\n")
@@ -112,17 +117,18 @@ def analyze_one(bag: str, target: str, config: PredictorConfig, cache_dir: str, 
 def analyze_many(
     pattern: str,
     out_dir: str | Path,
-    config: PredictorConfig,
-    cache_dir: str | Path | None = None,
+    config: MonitorConfig,
     scheduler: str | None = None,
     workers: int | None = None,
-    options: dict | None = None,
+    topics: dict | None = None,
     limits: FleetLimits | None = None,
     progress=None,
 ) -> FleetReport:
     """Analyse every bag matching ``pattern`` (see the module docstring).
 
-    ``options``: keyword arguments of :func:`analyze_bag` (topics, spectrum family);
+    ``config``: the node's settings (a measured bag adds its measured channels when
+    ``config`` names none); ``topics``: ``speed_topic`` and ``class_topic`` of
+    :func:`analyze_bag`;
     ``progress(done, total)`` after each bag. Raises BagError when nothing matches.
     """
     bags = sorted(p for p in glob.glob(pattern) if _is_bag(Path(p)))
@@ -136,7 +142,7 @@ def analyze_many(
         raise BagError("two bags map to the same output folder; use a narrower pattern")
     todo = [b for b in bags if not (out / keys[b] / "done.json").exists()]
     report = FleetReport(skipped=[keys[b] for b in bags if b not in todo])
-    predictor = Predictor(config=config, cache_dir=cache_dir)
+    predictor = build_predictor(config)
     cache = str(predictor.cache.directory)
     if todo:
         with dask_client(scheduler, workers) as client:  # explains a missing Dask
@@ -144,7 +150,9 @@ def analyze_many(
 
             missing = predictor.missing_speeds_kmh()
             speeds = [
-                client.submit(precompute_one, predictor.params, config, kmh, cache, pure=False)
+                client.submit(
+                    precompute_one, predictor.params, predictor.config, kmh, cache, pure=False
+                )
                 for kmh in missing
             ]
             client.gather(speeds)  # a failure here stops the run: no bag could be analysed
@@ -154,8 +162,7 @@ def analyze_many(
                     bag,
                     str(out / keys[bag]),
                     config,
-                    cache,
-                    options or {},
+                    topics or {},
                     pure=False,
                 ): bag
                 for bag in todo

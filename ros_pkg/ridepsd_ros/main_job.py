@@ -20,23 +20,23 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ridepsd.errors import route_warnings
-from ridepsd.model.params import monitor_parameters
-from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
+from ridepsd.online.config import MonitorConfig
+from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor
+from ridepsd.online.session import build_predictor
 from ridepsd.online.workers import single_blas_thread
+from ridepsd.solvers.moving import SOLVERS
 
 from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
-from .measured_bags import estimate_summary, read_measured_inputs, write_estimate
+from .measured_bags import estimate_summary, with_bag_inputs, write_estimate
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
-from .topics import FLOAT64, measured_output_topics, output_topics, roughness_topic
+from .topics import FLOAT64, measured_output_topics, output_topics, resolve, roughness_topic
 
 __all__ = ["main", "run"]
 
@@ -44,25 +44,14 @@ _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _SUMMARY = ("body_acc", "bogie1_acc", "wheel1_force", "sleeper1_acc")
 
 
-def _measured_parameters(inputs: dict) -> list[Parameter]:
-    """Node parameters for a bag's measured channels (:func:`read_measured_inputs`)."""
-    out = [Parameter("measured_channels", value=",".join(inputs))]
-    for name, spec in inputs.items():
-        values = {
-            "topic": spec.topic,
-            "kind": spec.kind,
-            "frame_id": spec.frame_id,
-            "sample_rate_hz": spec.sample_rate_hz,
-            "full_scale_mps2": spec.full_scale_mps2 or 0.0,
-            "noise_psd": spec.noise_psd,
-            "gravity_mps2": spec.gravity_mps2,
-            "position_m": spec.position_m,
-        }
-        out += [Parameter(f"measured.{name}.{key}", value=v) for key, v in values.items()]
-    return out
+def _parameters(config: MonitorConfig) -> list[Parameter]:
+    """Node parameters of the settings ``config`` changes from their defaults."""
+    return [Parameter(name, value=value) for name, value in config.changed().items()]
 
 
-def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) -> Analysis:
+def run(
+    bag, out_dir, predictor: Predictor, *, rate: float = 10.0, config=None, stream=None
+) -> Analysis:
     """Replay ``bag`` through a live node serving ``predictor``; returns what it published.
 
     The replay is lock-stepped in bag time (:class:`~ridepsd_ros.replay.LockStep`): the
@@ -83,6 +72,9 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     from the bag's ``truth.json`` when there is one) and ``bands.png``; the estimates are
     in :attr:`Analysis.estimates`.
 
+    ``config`` (:class:`~ridepsd.online.config.MonitorConfig`, default: the node's
+    defaults with the bag's measured channels) is what the node is started with.
+
     Writes ``out_dir/outputs`` (MCAP bag of the node's topics) and ``out_dir/std.png``.
     """
     stream = stream or sys.stdout
@@ -91,16 +83,13 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
     context = rclpy.Context()
     rclpy.init(context=context)
     analysis = Analysis()
-    measured = read_measured_inputs(bag)
-    overrides = [
-        Parameter("use_sim_time", value=True),
-        Parameter("precompute_jobs", value=os.cpu_count() or 1),
-        *(_measured_parameters(measured) if measured else []),
-    ]
+    config = config or with_bag_inputs({"precompute_jobs": os.cpu_count() or 1}, bag)
+    measured = config.measured_inputs()
+    overrides = [Parameter("use_sim_time", value=True), *_parameters(config)]
     started = time.perf_counter()
     try:
         node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=overrides)
-        channels = node.channels
+        channels = node.session.channels
         # what offline analysis writes (the latched frequency axis is published before
         # the recorder exists and arrives late), and the diagnostics
         per_update = {
@@ -117,13 +106,13 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         received = {"std": 0, "sperling": [], "unloading": []}
         first_update_s = []  # wall time from the start to the first printed update
         inputs = ("/speed", "/track_class")
-        measured_topics = {spec.topic: name for name, spec in measured.items()}
+        measured_topics = {resolve(spec.topic): name for name, spec in measured.items()}
         estimates = []
 
         def on_roughness(message: Float64MultiArray) -> None:
             # the estimate this message was built from (one input may complete two sections)
             index = int(message.data[0])
-            estimate = next(e for e in node.recent_estimates if e.section.index == index)
+            estimate = next(e for e in node.session.recent_estimates if e.section.index == index)
             estimates.append(estimate)
             r, s = estimate.roughness, estimate.section
             low, high = r.intervals[0.95]
@@ -141,7 +130,7 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         def on_std(message: Float64MultiArray) -> None:
             # lock-step: this std is that of the node's latest update (the next input goes
             # out only when it has been received)
-            update = node.last_publication
+            update = node.session.last_publication
             received["std"] += 1
             stds = dict(zip(channels, message.data, strict=True))
             bag_time = update.time_s - first_input
@@ -183,9 +172,10 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
         def settled() -> bool:
             sent = node.sent
             return (
-                node.inputs_handled >= sum(player.sent[t] for t in inputs)
+                node.session.inputs_handled >= sum(player.sent[t] for t in inputs)
                 and all(
-                    node.measured_taken[c] >= player.sent[t] for t, c in measured_topics.items()
+                    node.session.measured_taken[c] >= player.sent[t]
+                    for t, c in measured_topics.items()
                 )
                 and len(estimates) >= sent[roughness_topic(node.get_name())]
                 and all(recorder.received[t] >= sent[t] for t in recorded)
@@ -210,15 +200,15 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
                 return
             if time.perf_counter() - waiting["shown"] > 10.0:
                 waiting["shown"] = time.perf_counter()
-                done, total = node.progress
+                done, total = node.session.progress
                 state = f"precompute {done}/{total} speeds" if total else "reading the cache"
                 stream.write(f"waiting for the grid speeds near {3.6 * speed:.1f} km/h ({state})\n")
             lock_step.wait(
-                lambda: predictor.ready_for(speed) or node.progress[0] < 0,
+                lambda: predictor.ready_for(speed) or node.session.progress[0] < 0,
                 f"the grid speeds near {3.6 * speed:.1f} km/h were not computed",
                 timeout_s=3600.0,
             )
-            if node.progress[0] < 0:
+            if node.session.progress[0] < 0:
                 raise RuntimeError("the precompute failed (see the node's log)")
 
         speed_topics = {"/speed"}
@@ -252,11 +242,11 @@ def run(bag, out_dir, predictor: Predictor, *, rate: float = 10.0, stream=None) 
             analysis.rows, received["sperling"], received["unloading"], strict=False
         ):
             row["sperling_wz"], row["unloading_ratio_peak"] = wz, peak
-        analysis.counts = dict(sorted(node.monitor.counts.items()))
-        if node.observation is not None:
-            analysis.measured_counts = dict(sorted(node.observation.counts.items()))
+        analysis.counts = dict(sorted(node.session.monitor.counts.items()))
+        if node.session.observation is not None:
+            analysis.measured_counts = dict(sorted(node.session.observation.counts.items()))
             analysis.estimates = estimates
-            settings = node.observation.settings
+            settings = node.session.observation.settings
         analysis.replay = {
             "first_update_s": first_update_s[0] if first_update_s else None,
             "messages": player.published,
@@ -284,10 +274,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bag", default=str(here / "bags" / "run_a"))
     parser.add_argument("--out", default="out/main_job")
     parser.add_argument("--rate", type=float, default=10.0, help="replay speed-up")
-    parser.add_argument("--solver", choices=["period", "harmonic"], default="harmonic")
-    parser.add_argument("--speeds", default=DEFAULT_SPEEDS, help="predictor grid, km/h")
+    parser.add_argument(
+        "--params-file", help="the node's parameter YAML (ros__parameters) it is started with"
+    )
+    parser.add_argument("--solver", choices=SOLVERS, help="default 'harmonic'")
+    parser.add_argument("--speeds", help=f"predictor grid, km/h (default {DEFAULT_SPEEDS})")
     parser.add_argument("--cache-dir")
     args = parser.parse_args(argv)
+    # in-process only: no discovery traffic leaves this process unless asked for
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
     single_blas_thread()  # as the node's entry point: its products are small
     route_warnings(lambda text: print(f"main job: warning: {text}", file=sys.stderr))
     start = time.perf_counter()
@@ -299,15 +294,24 @@ def main(argv: list[str] | None = None) -> int:
             print(f"main job: warning: {inputs.damage}", file=sys.stderr)
         if (Path(args.out) / "outputs").exists():
             raise BagError(f"{args.out}/outputs exists; choose another --out")
-        config = PredictorConfig(speeds_kmh=speed_grid_kmh(args.speeds), solver=args.solver)
-        predictor = Predictor(monitor_parameters(), config, cache_dir=args.cache_dir)
+        values = MonitorConfig.from_yaml(args.params_file).changed() if args.params_file else {}
+        values.setdefault("precompute_jobs", os.cpu_count() or 1)
+        for option, name in (
+            ("solver", "solver"),
+            ("speeds", "speeds_kmh"),
+            ("cache_dir", "cache_dir"),
+        ):
+            if getattr(args, option) is not None:
+                values[name] = getattr(args, option)
+        config = with_bag_inputs(values, args.bag)
+        predictor = build_predictor(config)
         problem = predictor.check_cache()
         if problem:
             raise ValueError(f"{problem}; give a writable folder with --cache-dir")
-    except ValueError as error:  # BagError included
+    except (ValueError, OSError) as error:  # BagError and ConfigError included
         print(f"main job: error: {error}", file=sys.stderr)
         return 2
-    analysis = run(args.bag, args.out, predictor, rate=args.rate)
+    analysis = run(args.bag, args.out, predictor, rate=args.rate, config=config)
     replay = analysis.replay
     print(
         f"replayed {replay['messages']} messages in {replay['wall_s']:.1f} s: "

@@ -25,9 +25,15 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 from ridepsd.model.channels import MEASURABLE_CHANNELS
+from ridepsd.online.config import (
+    GRAVITY_MPS2,
+    MeasuredInput,
+    MonitorConfig,
+    measured_input_topic,
+)
 
 from .bags import START_NS, TYPESTORE, BagError, read_messages
-from .measured import BATCH, GRAVITY_MPS2, IMU, MeasuredInput
+from .measured import BATCH, IMU, KINDS
 from .topics import FLOAT64, UINT8
 
 __all__ = [
@@ -35,6 +41,7 @@ __all__ = [
     "demo_inputs",
     "estimate_summary",
     "read_measured_inputs",
+    "with_bag_inputs",
     "write_estimate",
     "write_measured_bag",
     "write_measured_demo_bags",
@@ -140,7 +147,7 @@ def write_measured_bag(
             )
         for spec in inputs.values():
             connections[spec.topic] = writer.add_connection(
-                spec.topic, spec.msgtype, typestore=TYPESTORE
+                spec.topic, KINDS[spec.kind], typestore=TYPESTORE
             )
         for t, _, topic, cdr in events:
             writer.write(connections[topic], START_NS + round(t * 1e9), cdr)
@@ -196,7 +203,6 @@ DEMO_SEEDS = {"measured_healthy": 11, "measured_damper": 12}
 
 def demo_inputs() -> dict:
     """The bundled bags' inputs (:data:`DEMO_SENSORS`): channel -> MeasuredInput."""
-    from .topics import measured_input_topic
 
     return {
         name: MeasuredInput(
@@ -254,6 +260,19 @@ def write_measured_demo_bags(directory, params=None, names=tuple(DEMO_SEEDS)) ->
         }
         written.append(write_measured_bag(Path(directory) / name, record, inputs, truth=document))
     return written
+
+
+def with_bag_inputs(values: dict, path) -> MonitorConfig:
+    """The configuration of ``values`` (setting -> value), with the measured channels of
+    the bag at ``path`` (:func:`read_measured_inputs`) when ``values`` names none."""
+    values = dict(values)
+    if not values.get("measured_channels"):
+        measured = read_measured_inputs(path)
+        if measured:
+            values["measured_channels"] = ",".join(measured)
+            for spec in measured.values():
+                values.update(spec.settings())
+    return MonitorConfig.from_values(values)
 
 
 def write_estimate(analysis, settings, bag, out_dir) -> list[Path]:

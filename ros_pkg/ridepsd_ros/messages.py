@@ -1,4 +1,4 @@
-"""Conversion between ridepsd results and standard ROS messages (no physics here)."""
+"""Core outputs and statuses as rclpy messages (no physics here)."""
 
 from __future__ import annotations
 
@@ -8,18 +8,10 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from .topics import FREQUENCY_LABEL, psd_label, std_label, unloading_label
+from ridepsd.online.health import Status
+from ridepsd.online.outputs import Output
 
-__all__ = [
-    "comfort_messages",
-    "frequencies_message",
-    "psd_message",
-    "status",
-    "std_message",
-    "std_messages",
-    "table_message",
-    "unloading_message",
-]
+__all__ = ["output_message", "status_message", "table_message"]
 
 
 def _doubles(values: np.ndarray) -> array.array:
@@ -28,69 +20,33 @@ def _doubles(values: np.ndarray) -> array.array:
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
-def _array(values: np.ndarray, label: str) -> Float64MultiArray:
-    values = np.asarray(values, dtype=float)
-    layout = MultiArrayLayout(
-        dim=[MultiArrayDimension(label=label, size=values.size, stride=values.size)],
-        data_offset=0,
-    )
-    return Float64MultiArray(layout=layout, data=_doubles(values))
-
-
-def table_message(dims: list, values: np.ndarray) -> Float64MultiArray:
+def table_message(dims, values: np.ndarray) -> Float64MultiArray:
     """A labelled array of any rank: ``dims`` [(label, size), ...] outermost first,
     ``values`` flat, row-major (strides as the MultiArrayLayout convention has them)."""
-    values = np.asarray(values, dtype=float)
     sizes = [size for _, size in dims]
-    strides = [int(np.prod(sizes[k:])) for k in range(len(sizes))]
     layout = MultiArrayLayout(
         dim=[
-            MultiArrayDimension(label=label, size=size, stride=stride)
-            for (label, size), stride in zip(dims, strides, strict=True)
+            MultiArrayDimension(label=label, size=size, stride=int(np.prod(sizes[k:])))
+            for k, (label, size) in enumerate(dims)
         ],
         data_offset=0,
     )
     return Float64MultiArray(layout=layout, data=_doubles(values))
 
 
-def frequencies_message(frequencies_hz: np.ndarray) -> Float64MultiArray:
-    """The frequency axis, Hz."""
-    return _array(frequencies_hz, FREQUENCY_LABEL)
+def output_message(output: Output) -> Float64 | Float64MultiArray:
+    """An output as its message: a scalar as Float64, an array as Float64MultiArray."""
+    if output.scalar:
+        return Float64(data=float(output.values))
+    return table_message(output.dims, output.values)
 
 
-def psd_message(result, channel: str) -> Float64MultiArray:
-    """One-sided PSD per Hz of a channel, labelled with channel and unit."""
-    return _array(result.psd(channel), psd_label(channel))
-
-
-def std_message(result, channels: tuple[str, ...]) -> Float64MultiArray:
-    """Period-mean std of every channel; the label lists the channels in order."""
-    values = [result.channels[c].period_std.mean for c in channels]
-    return _array(np.array(values), std_label(channels))
-
-
-def std_messages(result, channels: tuple[str, ...]) -> dict[str, Float64]:
-    """Per channel: the period-mean std as a Float64."""
-    return {c: Float64(data=float(result.channels[c].period_std.mean)) for c in channels}
-
-
-def comfort_messages(result) -> dict[str, Float64]:
-    """Per comfort scalar (``wb_rms``, ``n_mv_vertical``, ``sperling_wz``): a Float64."""
-    return {k: Float64(data=float(v)) for k, v in result.indicators.comfort_values().items()}
-
-
-def unloading_message(result) -> Float64MultiArray:
-    """Expected peak dP/P0 per wheel over the indicator window; the label lists the wheels."""
-    peaks = result.indicators.unloading_peaks()
-    return _array(np.array(list(peaks.values())), unloading_label(peaks))
-
-
-def status(level: int, name: str, message: str, values: dict) -> DiagnosticStatus:
-    """A DiagnosticStatus with key/value pairs (values formatted as text)."""
+def status_message(status: Status) -> DiagnosticStatus:
+    """A status with its key/value pairs (values formatted as text)."""
     return DiagnosticStatus(
-        level=level,
-        name=name,
-        message=message,
+        level=int(status.level).to_bytes(1, "little"),
+        name=status.name,
+        message=status.message,
         hardware_id="ridepsd",
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in status.values.items()],
     )

@@ -26,7 +26,7 @@ from ridepsd.model.params import (
     load_parameters,
     monitor_parameters,
 )
-from ridepsd.model.spectra import spectrum_by_name, spectrum_names
+from ridepsd.model.spectra import FRA_CLASSES, spectrum_by_name, spectrum_names
 from ridepsd.model.track import PAPER_RING_CELLS
 from ridepsd.online.predictor import DEFAULT_SPEEDS, PREDICTOR_RING_CELLS
 from ridepsd.progress import ProgressBar
@@ -71,8 +71,8 @@ def _build_parser() -> argparse.ArgumentParser:
     source.add_argument(
         "--track-class",
         type=int,
-        choices=range(1, 7),
-        metavar="{1..6}",
+        choices=FRA_CLASSES,
+        metavar=f"{{{FRA_CLASSES[0]}..{FRA_CLASSES[-1]}}}",
         help="FRA class with the paper's short-wave spectrum (default 6)",
     )
     source.add_argument("--spectrum", choices=spectrum_names(), help="named spectrum instead")
@@ -100,7 +100,11 @@ def _build_parser() -> argparse.ArgumentParser:
     compare = commands.add_parser("compare", help="fixed vs moving model PSDs (figs. 4-6)")
     compare.add_argument("--speed-kmh", type=_speed_kmh, default=100.0)
     compare.add_argument(
-        "--track-class", type=int, choices=range(1, 7), metavar="{1..6}", default=6
+        "--track-class",
+        type=int,
+        choices=FRA_CLASSES,
+        metavar=f"{{{FRA_CLASSES[0]}..{FRA_CLASSES[-1]}}}",
+        default=6,
     )
     compare.add_argument("--params", help="parameter file (TOML); default: the paper's")
     compare.add_argument(

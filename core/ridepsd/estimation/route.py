@@ -22,7 +22,7 @@ from ridepsd.estimation.roughness import EstimatorOptions, SectionEstimate, esti
 from ridepsd.estimation.spectra import SectionOptions, section_spectra
 from ridepsd.estimation.synthesis import Truth
 from ridepsd.model.params import ModelParameters
-from ridepsd.model.spectra import roughness_class_bounds
+from ridepsd.model.spectra import FRA_CLASSES, roughness_class_bounds
 from ridepsd.progress import ProgressBar
 from ridepsd.results import pyplot
 
@@ -38,7 +38,7 @@ CSV_COLUMNS = (
     "a_v_high_95",
     "db",
     "most_probable_class",
-    *[f"p_class_{c}" for c in range(1, 7)],
+    *[f"p_class_{c}" for c in FRA_CLASSES],
     "fault",
     "fault_p_value",
     "fault_element",
@@ -158,10 +158,10 @@ class RouteEstimate:
         top.legend(loc="lower left", fontsize=8)
         top.grid(True, which="both", alpha=0.3)
         probabilities = np.array(
-            [[s.roughness.class_probabilities[c] for c in range(1, 7)] for s in done]
+            [[s.roughness.class_probabilities[c] for c in FRA_CLASSES] for s in done]
         )
         if done:
-            bottom.stackplot(middle, probabilities.T, labels=[f"{c}" for c in range(1, 7)])
+            bottom.stackplot(middle, probabilities.T, labels=[f"{c}" for c in FRA_CLASSES])
         bottom.set_ylabel("P(class)")
         bottom.set_xlabel("track distance (km)")
         bottom.set_ylim(0, 1)
@@ -239,7 +239,7 @@ def _csv_row(estimate: SectionEstimate) -> list:
             f"{r.intervals[0.95][1]:.6g}" if 0.95 in r.intervals else "",
             f"{r.db:.4f}",
             r.most_probable_class,
-            *[f"{r.class_probabilities[c]:.4f}" for c in range(1, 7)],
+            *[f"{r.class_probabilities[c]:.4f}" for c in FRA_CLASSES],
         ]
     return [
         s.index,

@@ -207,12 +207,10 @@ def sperling_from_weighted_rms(a_w_mps2: float) -> float:
     return 0.896 * (math.sqrt(2.0) * 100.0 * a_w_mps2) ** 0.3
 
 
+# GB 5599 passenger-car grades: each up to (below) its figure
+SPERLING_GRADES = {"excellent": 2.5, "good": 2.75, "acceptable": 3.0}
+
+
 def sperling_grade(wz: float) -> str:
     """Passenger-car ride quality grade of GB 5599 for a Sperling index."""
-    if wz < 2.5:
-        return "excellent"
-    if wz < 2.75:
-        return "good"
-    if wz < 3.0:
-        return "acceptable"
-    return "not acceptable"
+    return next((g for g, top in SPERLING_GRADES.items() if wz < top), "not acceptable")

@@ -7,7 +7,7 @@ the vertical term of EN 12299's mean comfort N_MV, and Sperling's Wz
 (:mod:`ridepsd.indicators.safety`) over an evaluation band: running-safety assessments judge
 low-pass filtered wheel forces, and over the full predicted band the short-wave (P2,
 near 50 Hz at 100 km/h) force of this linear model reaches 0.4 P0 rms on class 6, so
-that dP/P0 = 0.6 is crossed many times a second. The default band is 0.5-20 Hz; set
+that the dP/P0 limit is crossed many times a second. The default band is 0.5-20 Hz; set
 ``safety_band_hz`` for another filter. Within it the PSD at t = 0 is used (the
 sleeper-period variation of the wheel force lies above 40 Hz).
 """
@@ -21,6 +21,7 @@ import numpy as np
 
 from ridepsd.grids import trapezoid_weights
 from ridepsd.indicators import comfort, safety
+from ridepsd.indicators.limits import UNLOADING_RATIO
 from ridepsd.results import SpectralResult
 
 __all__ = [
@@ -40,13 +41,14 @@ class IndicatorSettings:
     """How the indicators are evaluated.
 
     ``window_s``: window of the expected peak and of the exceedance probability, s;
-    ``unloading_limit``: dP/P0 limit (GB/T 5599: 0.6); ``comfort_interval_s``: the rms
+    ``unloading_limit``: dP/P0 limit (GB/T 5599,
+    :data:`~ridepsd.indicators.limits.UNLOADING_RATIO`); ``comfort_interval_s``: the rms
     interval of EN 12299's percentiles (5 s); ``sperling_band_hz``: Sperling's band;
     ``safety_band_hz``: evaluation band of the wheel forces (Hz).
     """
 
     window_s: float = 60.0
-    unloading_limit: float = 0.6
+    unloading_limit: float = UNLOADING_RATIO
     comfort_interval_s: float = 5.0
     sperling_band_hz: tuple[float, float] = (0.5, 30.0)
     safety_band_hz: tuple[float, float] = (0.5, 20.0)

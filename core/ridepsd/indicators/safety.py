@@ -17,7 +17,8 @@ For a zero-mean stationary Gaussian process x(t) with one-sided PSD G(f) per Hz:
 
 Applied to the dynamic wheel-rail force, divided by the static wheel load P0, this gives
 the dynamic wheel-load ratio dP/P0: its rms, its expected peak over the window, and the
-chance that wheel unloading exceeds a limit (GB/T 5599: dP/P <= 0.6) in the window.
+chance that wheel unloading exceeds a limit (GB/T 5599, dP/P0 <=
+:data:`~ridepsd.indicators.limits.UNLOADING_RATIO`) in the window.
 The linear model is symmetric: unloading peaks have the statistics of loading peaks.
 """
 
@@ -29,6 +30,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ridepsd.grids import trapezoid_weights
+from ridepsd.indicators.limits import UNLOADING_RATIO
 
 __all__ = [
     "WheelLoadStatistics",
@@ -148,7 +150,7 @@ def wheel_load_statistics(
     force_psd_per_hz: np.ndarray,
     static_load_n: float,
     window_s: float,
-    limit_ratio: float = 0.6,
+    limit_ratio: float = UNLOADING_RATIO,
     band_hz: tuple[float, float] = (0.0, math.inf),
 ) -> WheelLoadStatistics:
     """dP/P0 statistics of one wheel from its force PSD (N²/Hz, one-sided), over

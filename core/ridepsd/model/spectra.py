@@ -30,6 +30,7 @@ import numpy as np
 
 __all__ = [
     "AMERICAN_ROUGHNESS_CM2_RAD_PER_M",
+    "FRA_CLASSES",
     "SPECTRUM_FAMILIES",
     "TrackSpectrum",
     "american_psd",
@@ -54,6 +55,8 @@ AMERICAN_ROUGHNESS_CM2_RAD_PER_M = {
     6: 0.0339,
 }
 AMERICAN_K = 0.25
+# the FRA track classes, 1 (roughest) to 6 (smoothest)
+FRA_CLASSES = tuple(sorted(AMERICAN_ROUGHNESS_CM2_RAD_PER_M))
 
 
 def roughness_class_bounds() -> dict[int, tuple[float, float]]:
@@ -93,7 +96,9 @@ def american_psd(wavenumber_rad_per_m: np.ndarray, track_class: int) -> np.ndarr
     ``S = k A_v Omega_c² / (Omega² (Omega² + Omega_c²))`` in cm²/(rad/m), times 1e-4.
     """
     if track_class not in AMERICAN_ROUGHNESS_CM2_RAD_PER_M:
-        raise ValueError(f"track_class = {track_class!r}: FRA classes are 1..6")
+        raise ValueError(
+            f"track_class = {track_class!r}: FRA classes are {FRA_CLASSES[0]}..{FRA_CLASSES[-1]}"
+        )
     omega = np.asarray(wavenumber_rad_per_m, dtype=float)
     a_v = AMERICAN_ROUGHNESS_CM2_RAD_PER_M[track_class]
     oc2 = AMERICAN_CUTOFF_RAD_PER_M**2

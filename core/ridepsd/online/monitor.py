@@ -9,12 +9,13 @@ Rules, in the order they are applied to every message:
 
 1. A speed that is NaN or infinite, negative, or above ``max_speed_mps`` is rejected
    (``speed_not_finite``, ``speed_negative``, ``speed_absurd``); a track class outside
-   1..6 is rejected (``class_out_of_range``). A rejected message changes nothing.
+   :data:`~ridepsd.model.spectra.FRA_CLASSES` is rejected (``class_out_of_range``). A
+   rejected message changes nothing.
 2. An accepted value becomes the current input. Then a prediction is
    - ``waiting``: no speed or no class received yet;
    - ``standstill``: speed below ``standstill_mps`` (no spectrum is published: the
      model has no meaning at rest);
-   - ``beyond_grid``: speed outside the predictor's grid (counted as a rejection);
+   - ``outside_grid``: speed outside the predictor's grid (counted as a rejection);
    - ``unchanged``: class equal and speed within ``speed_hysteresis_mps`` of the last
      publication;
    - ``rate_limited``: less than 1 / ``max_rate_hz`` since the last publication (the
@@ -31,15 +32,18 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from enum import StrEnum
 
-__all__ = ["Decision", "Monitor", "MonitorSettings"]
+from ridepsd.model.spectra import FRA_CLASSES
+
+__all__ = ["Action", "Decision", "Monitor", "MonitorSettings"]
 
 REJECTIONS = (
     "speed_not_finite",
     "speed_negative",
     "speed_absurd",
     "class_out_of_range",
-    "beyond_grid",
+    "outside_grid",
 )
 
 
@@ -84,12 +88,25 @@ class MonitorSettings:
                 raise ValueError(f"{name} = {getattr(self, name)!r} is not allowed")
 
 
+class Action(StrEnum):
+    """What to do after a message (module docstring)."""
+
+    WAITING = "waiting"
+    STANDSTILL = "standstill"
+    OUTSIDE_GRID = "outside_grid"
+    UNCHANGED = "unchanged"
+    RATE_LIMITED = "rate_limited"
+    PUBLISH = "publish"
+    REJECT = "reject"
+    IGNORED = "ignored"
+
+
 @dataclass(frozen=True)
 class Decision:
     """What to do after one message: ``action`` is one of the names in the module
     docstring (``publish`` means: query the predictor at ``speed_mps``, ``track_class``)."""
 
-    action: str
+    action: Action
     speed_mps: float | None = None
     track_class: int | None = None
     reason: str = ""
@@ -97,7 +114,7 @@ class Decision:
     @property
     def publish(self) -> bool:
         """True when a prediction should be published now."""
-        return self.action == "publish"
+        return self.action == Action.PUBLISH
 
 
 @dataclass
@@ -133,14 +150,15 @@ class Monitor:
         return self._decide(time_s)
 
     def on_class(self, time_s: float, track_class: int) -> Decision:
-        """A track-class message (FRA class 1..6) at ``time_s``."""
+        """A track-class message (an FRA class, :data:`~ridepsd.model.spectra.FRA_CLASSES`)
+        at ``time_s``."""
         self.counts["class_messages"] += 1
         if (
             isinstance(track_class, bool)
             or not isinstance(track_class, int)
-            or not (1 <= track_class <= 6)
+            or track_class not in FRA_CLASSES
         ):
-            return self._reject("class_out_of_range", f"track class {track_class!r} is not 1..6")
+            return self._reject("class_out_of_range", _not_a_class(track_class))
         self.track_class = int(track_class)
         self.class_from_input = True
         self.last_input_s = time_s
@@ -152,11 +170,17 @@ class Monitor:
         class input, once there, always wins: ``ignored``)."""
         self.counts["class_estimates"] += 1
         if self.class_from_input:
-            return Decision("ignored", reason="a track-class input is present")
-        if not 1 <= int(track_class) <= 6:
-            return self._reject("class_out_of_range", f"track class {track_class!r} is not 1..6")
+            return Decision(Action.IGNORED, reason="a track-class input is present")
+        if int(track_class) not in FRA_CLASSES:
+            return self._reject("class_out_of_range", _not_a_class(track_class))
         self.track_class = int(track_class)
         return self._decide(time_s)
+
+    def defer(self) -> None:
+        """The last ``publish`` could not be answered yet (its grid speeds are still being
+        computed): publish at the next message, whatever the hysteresis says."""
+        self.published = None
+        self.counts["not_ready"] += 1
 
     def poll(self, time_s: float) -> Decision:
         """Re-decide without a new message (publishes a rate-limited pending change)."""
@@ -170,22 +194,22 @@ class Monitor:
 
     def _reject(self, reason: str, text: str) -> Decision:
         self.counts[f"rejected_{reason}"] += 1
-        return Decision("reject", reason=text)
+        return Decision(Action.REJECT, reason=text)
 
     def _decide(self, time_s: float) -> Decision:
         s = self.settings
         if self.speed_mps is None or self.track_class is None:
             missing = "speed" if self.speed_mps is None else "track class"
-            return Decision("waiting", reason=f"no {missing} received yet")
+            return Decision(Action.WAITING, reason=f"no {missing} received yet")
         speed, track_class = self.speed_mps, self.track_class
         if speed < s.standstill_mps:
             self.published = None  # moving off again republishes at once
-            return Decision("standstill", speed, track_class, f"standstill ({speed:.3g} m/s)")
+            return Decision(Action.STANDSTILL, speed, track_class, f"standstill ({speed:.3g} m/s)")
         low, high = s.grid_mps
         if not low <= speed <= high:
-            self.counts["rejected_beyond_grid"] += 1
+            self.counts["rejected_outside_grid"] += 1
             return Decision(
-                "beyond_grid",
+                Action.OUTSIDE_GRID,
                 speed,
                 track_class,
                 f"speed {speed:.4g} m/s is outside the predictor grid {low:.4g}-{high:.4g} m/s",
@@ -193,10 +217,14 @@ class Monitor:
         if self.published is not None:
             last_speed, last_class, last_time = self.published
             if last_class == track_class and abs(speed - last_speed) <= s.speed_hysteresis_mps:
-                return Decision("unchanged", speed, track_class)
+                return Decision(Action.UNCHANGED, speed, track_class)
             if time_s - last_time < 1.0 / s.max_rate_hz:
                 self.counts["rate_limited"] += 1
-                return Decision("rate_limited", speed, track_class)
+                return Decision(Action.RATE_LIMITED, speed, track_class)
         self.published = (speed, track_class, time_s)
         self.counts["published"] += 1
-        return Decision("publish", speed, track_class)
+        return Decision(Action.PUBLISH, speed, track_class)
+
+
+def _not_a_class(track_class) -> str:
+    return f"track class {track_class!r} is not {FRA_CLASSES[0]}..{FRA_CLASSES[-1]}"

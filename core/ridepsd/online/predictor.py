@@ -51,7 +51,7 @@ from ridepsd.grids import (
 from ridepsd.indicators.ride import IndicatorSettings, IndicatorWeights, ride_indicators
 from ridepsd.model.channels import CHANNELS, MEASURABLE_CHANNELS, PREDICTED_CHANNELS
 from ridepsd.model.params import ModelParameters, monitor_parameters
-from ridepsd.model.spectra import TrackSpectrum, spectrum_by_name
+from ridepsd.model.spectra import FRA_CLASSES, TrackSpectrum, spectrum_by_name
 from ridepsd.online.cache import ResponseCache, cache_key, default_cache_dir
 from ridepsd.online.workers import terminate_workers, worker_pool
 from ridepsd.results import SpectralResult, period_channel_spectra
@@ -721,8 +721,8 @@ def _spectrum(spectrum) -> TrackSpectrum:
     if isinstance(spectrum, TrackSpectrum):
         return spectrum
     if isinstance(spectrum, int | np.integer) and not isinstance(spectrum, bool):
-        if not 1 <= spectrum <= 6:
-            raise ValueError(f"track class {spectrum!r}: FRA classes are 1..6")
+        if spectrum not in FRA_CLASSES:
+            raise ValueError(f"track class {spectrum!r}: FRA classes are {FRA_CLASSES}")
         return spectrum_by_name(f"fra{int(spectrum)}")
     return spectrum_by_name(str(spectrum))
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ridepsd.indicators.limits import UNLOADING_RATIO
 from ridepsd.model.channels import channel
 from ridepsd.online.predictor import Predictor
 from ridepsd.results import pyplot
@@ -126,7 +127,7 @@ def comfort_sweep(predictor: Predictor, classes=COMFORT_CLASSES) -> dict:
     return out
 
 
-def comfort_figure(sweep: dict, path: str | Path, unloading_limit: float = 0.6) -> Path:
+def comfort_figure(sweep: dict, path: str | Path, unloading_limit: float = UNLOADING_RATIO) -> Path:
     """Sperling's Wz, the EN 12299 Wb-weighted rms of the body acceleration and the
     expected unloading peak against speed, one line per FRA class of ``sweep``
     (:func:`comfort_sweep`) (PNG)."""
