@@ -192,7 +192,9 @@ def main():
                 "latency_ms_max": round(1e3 * max(latencies), 2),
                 "rss_mb_by_data_s": memory,
                 "observer_counts": {
-                    k: v for k, v in sorted(node.session.observation.counts.items()) if "batches" not in k
+                    k: v
+                    for k, v in sorted(node.session.observation.counts.items())
+                    if "batches" not in k
                 },
             },
             indent=1,

@@ -27,7 +27,7 @@ from ridepsd.indicators.ride import COMFORT_TOPICS
 from ridepsd.online.config import MonitorConfig
 from ridepsd.online.health import Level
 from ridepsd.online.outputs import STD, Output
-from ridepsd.online.session import MonitorSession
+from ridepsd.online.session import MonitorSession, build_predictor
 
 from .measured import take
 from .topics import (
@@ -372,8 +372,8 @@ def analyze_bag(
 
     The bag's messages go through a :class:`ridepsd.online.session.MonitorSession` of
     ``config`` (the node's parameters, :class:`ridepsd.online.config.MonitorConfig`;
-    default: the node's defaults) serving ``predictor`` (default: built from ``config``;
-    it must be prepared), as the live node's do. With measured channels in ``config``,
+    default: the node's defaults) serving ``predictor`` (prepared; default: built from
+    ``config`` and prepared, as the node builds it), as the live node's do. With measured channels in ``config``,
     their messages are observed: every section estimate is written to the node's
     per-section topics and its class becomes the predictions' class while there is no
     class input (:attr:`Analysis.estimates`).
@@ -386,7 +386,10 @@ def analyze_bag(
     """
     in_bag, out_bag = Path(in_bag), Path(out_bag)
     inputs = inputs or read_inputs(in_bag, speed_topic, class_topic)
-    session = MonitorSession(config or MonitorConfig.from_values({}), predictor, history=None)
+    config = config or MonitorConfig.from_values({})
+    if predictor is None:  # as the node builds it: missing speeds computed, cached ones read
+        predictor = build_predictor(config).prepare(jobs=config["precompute_jobs"])
+    session = MonitorSession(config, predictor, history=None)
     measured = session.config.measured_inputs()
     events = all_events(in_bag, speed_topic, class_topic, measured) if measured else inputs.events
     if out_bag.exists():

@@ -27,6 +27,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from ridepsd.errors import route_warnings
 from ridepsd.online.config import MonitorConfig
+from ridepsd.online.health import Level
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor
 from ridepsd.online.session import build_predictor
 from ridepsd.online.workers import single_blas_thread
@@ -40,7 +41,6 @@ from .topics import FLOAT64, measured_output_topics, output_topics, resolve, rou
 
 __all__ = ["main", "run"]
 
-_LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _SUMMARY = ("body_acc", "bogie1_acc", "wheel1_force", "sleeper1_acc")
 
 
@@ -50,7 +50,7 @@ def _parameters(config: MonitorConfig) -> list[Parameter]:
 
 
 def run(
-    bag, out_dir, predictor: Predictor, *, rate: float = 10.0, config=None, stream=None
+    bag, out_dir, predictor: Predictor | None, *, rate: float = 10.0, config=None, stream=None
 ) -> Analysis:
     """Replay ``bag`` through a live node serving ``predictor``; returns what it published.
 
@@ -73,7 +73,8 @@ def run(
     in :attr:`Analysis.estimates`.
 
     ``config`` (:class:`~ridepsd.online.config.MonitorConfig`, default: the node's
-    defaults with the bag's measured channels) is what the node is started with.
+    defaults with the bag's measured channels) is what the node is started with; with
+    ``predictor`` None the node builds its own from it.
 
     Writes ``out_dir/outputs`` (MCAP bag of the node's topics) and ``out_dir/std.png``.
     """
@@ -89,6 +90,7 @@ def run(
     started = time.perf_counter()
     try:
         node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=overrides)
+        predictor = node.session.predictor
         channels = node.session.channels
         # what offline analysis writes (the latched frequency axis is published before
         # the recorder exists and arrives late), and the diagnostics
@@ -142,12 +144,13 @@ def run(
                     "speed_mps": update.speed_mps,
                     "track_class": update.track_class,
                     **{f"{c}_std_mean": v for c, v in stds.items()},
+                    "level": Level(update.level).name,
                 }
             )
             shown = "  ".join(f"{c} {stds[c]:.4g}" for c in _SUMMARY if c in stds)
             stream.write(
                 f"t {bag_time:7.1f} s  {3.6 * update.speed_mps:6.1f} km/h  class "
-                f"{update.track_class}  {shown}  diag {_LEVELS.get(update.level, '?')}\n"
+                f"{update.track_class}  {shown}  diag {Level(update.level).name}\n"
             )
 
         listener.create_subscription(Float64MultiArray, "/ride_monitor/std", on_std, 100)
