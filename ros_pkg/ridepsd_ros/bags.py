@@ -373,10 +373,10 @@ def analyze_bag(
     The bag's messages go through a :class:`ridepsd.online.session.MonitorSession` of
     ``config`` (the node's parameters, :class:`ridepsd.online.config.MonitorConfig`;
     default: the node's defaults) serving ``predictor`` (prepared; default: built from
-    ``config`` and prepared, as the node builds it), as the live node's do. With measured channels in ``config``,
-    their messages are observed: every section estimate is written to the node's
-    per-section topics and its class becomes the predictions' class while there is no
-    class input (:attr:`Analysis.estimates`).
+    ``config`` and prepared, as the node builds it), as the live node's do. With
+    measured channels in ``config``, their messages are observed: every section estimate
+    is written to the node's per-section topics and its class becomes the predictions'
+    class while there is no class input (:attr:`Analysis.estimates`).
 
     The output bag is written under ``<out_bag>.partial/`` and moved at the end: a
     failed analysis leaves no output bag behind. Also writes ``<out_bag>.csv`` (one row

@@ -28,6 +28,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ridepsd.errors import route_warnings
 from ridepsd.online.config import MonitorConfig
 from ridepsd.online.health import Level
+from ridepsd.online.outputs import UNLOADING
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor
 from ridepsd.online.session import build_predictor
 from ridepsd.online.workers import single_blas_thread
@@ -37,16 +38,232 @@ from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
 from .measured_bags import estimate_summary, with_bag_inputs, write_estimate
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
-from .topics import FLOAT64, measured_output_topics, output_topics, resolve, roughness_topic
+from .topics import (
+    DIAGNOSTICS,
+    FLOAT64,
+    frequencies_topic,
+    measured_output_topics,
+    output_topics,
+    resolve,
+    roughness_topic,
+    std_topic,
+    topic,
+)
 
 __all__ = ["main", "run"]
 
 _SUMMARY = ("body_acc", "bogie1_acc", "wheel1_force", "sleeper1_acc")
+SPERLING = "comfort/sperling_wz"
 
 
 def _parameters(config: MonitorConfig) -> list[Parameter]:
     """Node parameters of the settings ``config`` changes from their defaults."""
     return [Parameter(name, value=value) for name, value in config.changed().items()]
+
+
+def _section_line(estimate) -> str:
+    r, s = estimate.roughness, estimate.section
+    low, high = r.intervals[0.95]
+    best = r.most_probable_class
+    return (
+        f"section {s.index:3d} {s.start_m / 1e3:6.2f}-{s.end_m / 1e3:.2f} km "
+        f"{3.6 * s.speed_mps:6.1f} km/h  A_v {r.a_v:.3f} [{low:.3f}, {high:.3f}] "
+        f"class {best} (p {r.class_probabilities[best]:.2f})"
+        + ("  VEHICLE FAULT" if estimate.fault else "")
+        + "\n"
+    )
+
+
+class MainJob:
+    """One lock-stepped replay through a live node (see :func:`run`): the node, a player
+    of the bag, a recorder of the node's outputs and a listener that prints the updates,
+    on one executor in a context of their own."""
+
+    INPUTS = ("/speed", "/track_class")
+
+    def __init__(self, context, bag, out_dir: Path, predictor, config: MonitorConfig, rate, stream):
+        self.bag, self.out_dir, self.stream = bag, out_dir, stream
+        self.analysis = Analysis()
+        self.started = time.perf_counter()
+        self.first_update_s: float | None = None  # wall time to the first printed update
+        self.received = {"std": 0, "sperling": [], "unloading": []}
+        self.estimates: list = []
+        self._waiting_shown = 0.0
+        self.context = context
+        overrides = [Parameter("use_sim_time", value=True), *_parameters(config)]
+        self.node = RideMonitorNode(
+            predictor=predictor, context=self.context, parameter_overrides=overrides
+        )
+        self.session = self.node.session
+        measured = config.measured_inputs()
+        self.measured_topics = {resolve(s.topic): name for name, s in measured.items()}
+        # what offline analysis writes (the latched frequency axis is published before
+        # the recorder exists and arrives late), and the diagnostics
+        self.per_update = {
+            t: m
+            for t, m in output_topics(self.session.channels).items()
+            if t != frequencies_topic()
+        }
+        self.per_update.update(measured_output_topics(measured))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.recorder = BagRecorder(
+            out_dir / "outputs",
+            {**self.per_update, "/diagnostics": DIAGNOSTICS},
+            stamp=lambda: self.player.stamp_ns,  # the bag time of the input being handled
+            context=self.context,
+        )
+        self.listener = self._listen(bool(measured))
+        self.lock_step = LockStep(
+            self.executor,
+            clocks=[self.node.get_clock()],
+            settled=self.settled,
+            before=self.speeds_ready,
+        )
+        self.player = BagPlayer(
+            bag,
+            rate=rate,
+            lock_step=self.lock_step,
+            clock_topics=set(self.INPUTS) if measured else None,
+            context=self.context,
+        )
+        stamps = [stamp for topic, _, stamp, _ in self.player.messages if topic in self.INPUTS]
+        self.first_input_s = (stamps[0] if stamps else self.player.start_stamp) * 1e-9
+
+    def _listen(self, measured: bool):
+        listener = rclpy.create_node("main_job_listener", context=self.context)
+        listener.create_subscription(Float64MultiArray, std_topic(), self.on_std, 100)
+        if measured:
+            listener.create_subscription(
+                Float64MultiArray, roughness_topic(), self.on_roughness, 100
+            )
+        sperling, unloading = self.received["sperling"], self.received["unloading"]
+        wz_topic = topic(SPERLING)
+        listener.create_subscription(Float64, wz_topic, lambda m: sperling.append(m.data), 100)
+        listener.create_subscription(
+            Float64MultiArray, topic(UNLOADING), lambda m: unloading.append(max(m.data)), 100
+        )
+        return listener
+
+    # ---- what the listener hears -------------------------------------------------------
+    def on_roughness(self, message: Float64MultiArray) -> None:
+        # the estimate this message was built from (one input may complete two sections)
+        index = int(message.data[0])
+        estimate = next(e for e in self.session.recent_estimates if e.section.index == index)
+        self.estimates.append(estimate)
+        self.stream.write(_section_line(estimate))
+
+    def on_std(self, message: Float64MultiArray) -> None:
+        # lock-step: this std is that of the node's latest update (the next input goes
+        # out only when it has been received)
+        update = self.session.last_publication
+        self.received["std"] += 1
+        stds = dict(zip(self.session.channels, message.data, strict=True))
+        bag_time = update.time_s - self.first_input_s
+        if self.first_update_s is None:
+            self.first_update_s = time.perf_counter() - self.started
+        level = Level(update.level).name
+        self.analysis.rows.append(
+            {
+                "time_s": bag_time,
+                "speed_mps": update.speed_mps,
+                "track_class": update.track_class,
+                **{f"{c}_std_mean": v for c, v in stds.items()},
+                "level": level,
+            }
+        )
+        shown = "  ".join(f"{c} {stds[c]:.4g}" for c in _SUMMARY if c in stds)
+        self.stream.write(
+            f"t {bag_time:7.1f} s  {3.6 * update.speed_mps:6.1f} km/h  class "
+            f"{update.track_class}  {shown}  diag {level}\n"
+        )
+
+    # ---- lock-step --------------------------------------------------------------------
+    def settled(self) -> bool:
+        """Every input sent so far handled, every output of it recorded and heard."""
+        sent, taken, player = self.node.sent, self.session.measured_taken, self.player
+        received = self.received
+        return (
+            self.session.inputs_handled >= sum(player.sent[t] for t in self.INPUTS)
+            and all(taken[c] >= player.sent[t] for t, c in self.measured_topics.items())
+            and len(self.estimates) >= sent[roughness_topic()]
+            and all(self.recorder.received[t] >= sent[t] for t in self.per_update)
+            and received["std"] >= sent[std_topic()]
+            and len(received["sperling"]) >= sent[topic(SPERLING)]
+            and len(received["unloading"]) >= sent[topic(UNLOADING)]
+        )
+
+    def speeds_ready(self, name: str, raw: bytes) -> None:
+        """Before a speed message: its grid speeds computed (the precompute runs in the
+        node's background thread, and serves this speed next)."""
+        if name != self.INPUTS[0]:
+            return
+        predictor = self.session.predictor
+        speed = TYPESTORE.deserialize_cdr(raw, FLOAT64).data
+        speeds = predictor.speeds_mps
+        if not (math.isfinite(speed) and speeds[0] <= speed <= speeds[-1]):
+            return
+        predictor.focus(speed)
+        if predictor.ready_for(speed):
+            return
+        if time.perf_counter() - self._waiting_shown > 10.0:
+            self._waiting_shown = time.perf_counter()
+            done, total = self.session.progress
+            state = f"precompute {done}/{total} speeds" if total else "reading the cache"
+            self.stream.write(
+                f"waiting for the grid speeds near {3.6 * speed:.1f} km/h ({state})\n"
+            )
+        self.lock_step.wait(
+            lambda: predictor.ready_for(speed) or self.session.progress[0] < 0,
+            f"the grid speeds near {3.6 * speed:.1f} km/h were not computed",
+            timeout_s=3600.0,
+        )
+        if self.session.progress[0] < 0:
+            raise RuntimeError("the precompute failed (see the node's log)")
+
+    # ---- the run ------------------------------------------------------------------------
+    def replay(self) -> None:
+        members = (self.node, self.recorder, self.player, self.listener)
+        for member in members:
+            self.executor.add_node(member)
+        publishers = self.player.publishers_
+        self.lock_step.wait(
+            lambda: all(
+                publishers[t].get_subscription_count() for t in self.INPUTS if t in publishers
+            ),
+            "the node did not subscribe to the bag's inputs",
+        )
+        while not self.player.done:
+            self.player.step()
+            self.executor.spin_once(timeout_sec=min(0.02, self.player.wait_s()))
+        self.recorder.close()
+
+    def result(self, rate: float) -> Analysis:
+        """What was published and how the replay went (:class:`Analysis`)."""
+        analysis, received, player = self.analysis, self.received, self.player
+        for row, wz, peak in zip(
+            analysis.rows, received["sperling"], received["unloading"], strict=False
+        ):
+            row["sperling_wz"], row["unloading_ratio_peak"] = wz, peak
+        analysis.counts = dict(sorted(self.session.monitor.counts.items()))
+        if self.session.observation is not None:
+            analysis.measured_counts = dict(sorted(self.session.observation.counts.items()))
+            analysis.estimates = self.estimates
+            analysis.settings = self.session.observation.settings
+        analysis.replay = {
+            "first_update_s": self.first_update_s,
+            "messages": player.published,
+            "wall_s": player.wall_s,
+            "rate_asked": rate,
+            "rate_effective": player.effective_rate,
+            "lag_s": player.lag_s,
+        }
+        return analysis
+
+    def close(self) -> None:
+        self.node.shutdown()
+        self.executor.shutdown()
+        for member in (self.node, self.recorder, self.player, self.listener):
+            member.destroy_node()
 
 
 def run(
@@ -78,195 +295,21 @@ def run(
 
     Writes ``out_dir/outputs`` (MCAP bag of the node's topics) and ``out_dir/std.png``.
     """
-    stream = stream or sys.stdout
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    config = config or with_bag_inputs({"precompute_jobs": os.cpu_count() or 1}, bag)
     context = rclpy.Context()
     rclpy.init(context=context)
-    analysis = Analysis()
-    config = config or with_bag_inputs({"precompute_jobs": os.cpu_count() or 1}, bag)
-    measured = config.measured_inputs()
-    overrides = [Parameter("use_sim_time", value=True), *_parameters(config)]
-    started = time.perf_counter()
     try:
-        node = RideMonitorNode(predictor=predictor, context=context, parameter_overrides=overrides)
-        predictor = node.session.predictor
-        channels = node.session.channels
-        # what offline analysis writes (the latched frequency axis is published before
-        # the recorder exists and arrives late), and the diagnostics
-        per_update = {
-            t: m for t, m in output_topics(channels).items() if not t.endswith("/frequencies")
-        }
-        per_update.update(measured_output_topics(measured))
-        outputs = {**per_update, "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
-        executor = SingleThreadedExecutor(context=context)
-        player = None  # the recorder stamps with the bag time of the input being handled
-        recorder = BagRecorder(
-            out_dir / "outputs", outputs, stamp=lambda: player.stamp_ns, context=context
-        )
-        listener = rclpy.create_node("main_job_listener", context=context)
-        received = {"std": 0, "sperling": [], "unloading": []}
-        first_update_s = []  # wall time from the start to the first printed update
-        inputs = ("/speed", "/track_class")
-        measured_topics = {resolve(spec.topic): name for name, spec in measured.items()}
-        estimates = []
-
-        def on_roughness(message: Float64MultiArray) -> None:
-            # the estimate this message was built from (one input may complete two sections)
-            index = int(message.data[0])
-            estimate = next(e for e in node.session.recent_estimates if e.section.index == index)
-            estimates.append(estimate)
-            r, s = estimate.roughness, estimate.section
-            low, high = r.intervals[0.95]
-            best = r.most_probable_class
-            stream.write(
-                f"section {s.index:3d} {s.start_m / 1e3:6.2f}-{s.end_m / 1e3:.2f} km "
-                f"{3.6 * s.speed_mps:6.1f} km/h  A_v {r.a_v:.3f} [{low:.3f}, {high:.3f}] "
-                f"class {best} (p {r.class_probabilities[best]:.2f})"
-                + ("  VEHICLE FAULT" if estimate.fault else "")
-                + "\n"
-            )
-
-        first_input = None
-
-        def on_std(message: Float64MultiArray) -> None:
-            # lock-step: this std is that of the node's latest update (the next input goes
-            # out only when it has been received)
-            update = node.session.last_publication
-            received["std"] += 1
-            stds = dict(zip(channels, message.data, strict=True))
-            bag_time = update.time_s - first_input
-            if not first_update_s:
-                first_update_s.append(time.perf_counter() - started)
-            analysis.rows.append(
-                {
-                    "time_s": bag_time,
-                    "speed_mps": update.speed_mps,
-                    "track_class": update.track_class,
-                    **{f"{c}_std_mean": v for c, v in stds.items()},
-                    "level": Level(update.level).name,
-                }
-            )
-            shown = "  ".join(f"{c} {stds[c]:.4g}" for c in _SUMMARY if c in stds)
-            stream.write(
-                f"t {bag_time:7.1f} s  {3.6 * update.speed_mps:6.1f} km/h  class "
-                f"{update.track_class}  {shown}  diag {Level(update.level).name}\n"
-            )
-
-        listener.create_subscription(Float64MultiArray, "/ride_monitor/std", on_std, 100)
-        if measured:
-            listener.create_subscription(
-                Float64MultiArray, roughness_topic(node.get_name()), on_roughness, 100
-            )
-        listener.create_subscription(
-            Float64,
-            "/ride_monitor/comfort/sperling_wz",
-            lambda m: received["sperling"].append(m.data),
-            100,
-        )
-        listener.create_subscription(
-            Float64MultiArray,
-            "/ride_monitor/comfort/unloading_ratio_peak",
-            lambda m: received["unloading"].append(max(m.data)),
-            100,
-        )
-        recorded = list(per_update)  # diagnostics run on a timer: not per input
-
-        def settled() -> bool:
-            sent = node.sent
-            return (
-                node.session.inputs_handled >= sum(player.sent[t] for t in inputs)
-                and all(
-                    node.session.measured_taken[c] >= player.sent[t]
-                    for t, c in measured_topics.items()
-                )
-                and len(estimates) >= sent[roughness_topic(node.get_name())]
-                and all(recorder.received[t] >= sent[t] for t in recorded)
-                and received["std"] >= sent["/ride_monitor/std"]
-                and len(received["sperling"]) >= sent["/ride_monitor/comfort/sperling_wz"]
-                and len(received["unloading"]) >= sent["/ride_monitor/comfort/unloading_ratio_peak"]
-            )
-
-        grid = (predictor.speeds_mps[0], predictor.speeds_mps[-1])
-        waiting = {"shown": 0.0}
-
-        def speeds_ready(topic: str, raw: bytes) -> None:
-            """Before a speed message: its grid speeds computed (the precompute runs in
-            the node's background thread, and serves this speed next)."""
-            if topic not in speed_topics:
-                return
-            speed = TYPESTORE.deserialize_cdr(raw, FLOAT64).data
-            if not (math.isfinite(speed) and grid[0] <= speed <= grid[1]):
-                return
-            predictor.focus(speed)
-            if predictor.ready_for(speed):
-                return
-            if time.perf_counter() - waiting["shown"] > 10.0:
-                waiting["shown"] = time.perf_counter()
-                done, total = node.session.progress
-                state = f"precompute {done}/{total} speeds" if total else "reading the cache"
-                stream.write(f"waiting for the grid speeds near {3.6 * speed:.1f} km/h ({state})\n")
-            lock_step.wait(
-                lambda: predictor.ready_for(speed) or node.session.progress[0] < 0,
-                f"the grid speeds near {3.6 * speed:.1f} km/h were not computed",
-                timeout_s=3600.0,
-            )
-            if node.session.progress[0] < 0:
-                raise RuntimeError("the precompute failed (see the node's log)")
-
-        speed_topics = {"/speed"}
-        lock_step = LockStep(
-            executor, clocks=[node.get_clock()], settled=settled, before=speeds_ready
-        )
-        player = BagPlayer(
-            bag,
-            rate=rate,
-            lock_step=lock_step,
-            clock_topics=set(inputs) if measured else None,
-            context=context,
-        )
-        stamps = [stamp for topic, _, stamp, _ in player.messages if topic in inputs]
-        first_input = (stamps[0] if stamps else player.start_stamp) * 1e-9
-        for member in (node, recorder, player, listener):
-            executor.add_node(member)
-        lock_step.wait(
-            lambda: all(
-                player.publishers_[t].get_subscription_count()
-                for t in inputs
-                if t in player.publishers_
-            ),
-            "the node did not subscribe to the bag's inputs",
-        )
-        while not player.done:
-            player.step()
-            executor.spin_once(timeout_sec=min(0.02, player.wait_s()))
-        recorder.close()
-        for row, wz, peak in zip(
-            analysis.rows, received["sperling"], received["unloading"], strict=False
-        ):
-            row["sperling_wz"], row["unloading_ratio_peak"] = wz, peak
-        analysis.counts = dict(sorted(node.session.monitor.counts.items()))
-        if node.session.observation is not None:
-            analysis.measured_counts = dict(sorted(node.session.observation.counts.items()))
-            analysis.estimates = estimates
-            settings = node.session.observation.settings
-        analysis.replay = {
-            "first_update_s": first_update_s[0] if first_update_s else None,
-            "messages": player.published,
-            "wall_s": player.wall_s,
-            "rate_asked": rate,
-            "rate_effective": player.effective_rate,
-            "lag_s": player.lag_s,
-        }
-        node.shutdown()
-        executor.shutdown()
-        for member in (node, recorder, player, listener):
-            member.destroy_node()
+        job = MainJob(context, bag, out_dir, predictor, config, rate, stream or sys.stdout)
+        job.replay()
+        analysis = job.result(rate)
+        job.close()
     finally:
         rclpy.shutdown(context=context)
     plot_analysis(analysis, out_dir / "std.png")
     if analysis.estimates:
-        write_estimate(analysis, settings, bag, out_dir / "estimate")
+        write_estimate(analysis, analysis.settings, bag, out_dir / "estimate")
     return analysis
 
 
