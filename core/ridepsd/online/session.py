@@ -19,11 +19,12 @@ class drives the predictions while no class input is present.
 
 Examples
 --------
+>>> import tempfile
 >>> from ridepsd.online.config import MonitorConfig
 >>> from ridepsd.online.session import MonitorSession, build_predictor
 >>> config = MonitorConfig.from_values(
 ...     {"speeds_kmh": "100:120:10", "n_frequencies": 120, "f_max_hz": 200.0,
-...      "channels": "body_acc,wheel1_force", "cache_dir": str(getfixture("tmp_path"))})
+...      "channels": "body_acc,wheel1_force", "cache_dir": tempfile.mkdtemp()})
 >>> session = MonitorSession(config, build_predictor(config).prepare(jobs=1))
 >>> session.on_class(0.0, 6)
 []
