@@ -1,5 +1,6 @@
 # Example parameters of the ride-monitor node:
 #   ridepsd-node --ros-args --params-file ros_pkg/ride_monitor.params.yaml
+# Every parameter with its unit, range and meaning: docs/ros_node.md (from ridepsd.online.config)
 ride_monitor:
   ros__parameters:
     params_file: ""            # vehicle/track TOML (one from 'ridepsd identify' brings its
@@ -29,7 +30,7 @@ ride_monitor:
     # measured.body_acc.kind: "imu"            # sensor_msgs/Imu, one sample per message
     # measured.body_acc.sample_rate_hz: 256.0
     # measured.body_acc.position_m: 0.0      # ahead of the body centre (needs the pivots)
-    # measured.wheel1_acc.kind: "batch"        # sensor_msgs/LaserScan batches (README)
+    # measured.wheel1_acc.kind: "batch"        # sensor_msgs/LaserScan batches (docs/ros_node.md)
     # measured.wheel1_acc.sample_rate_hz: 2048.0
     # measured.wheel1_acc.full_scale_mps2: 1000.0
     # measured.wheel1_acc.noise_psd: 1.0e-4    # (m/s^2)^2/Hz

@@ -24,6 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, LaserScan
@@ -217,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     node = None
     try:
         node = RideMonitorNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
         config = node.session.config
         path = config["params_file"]
         node.get_logger().info(
@@ -224,12 +227,15 @@ def main(argv: list[str] | None = None) -> int:
             + (" (an identified vehicle)" if path and read_identification(path) else "")
             + f", measured channels {','.join(config.measured_channels) or 'none'}"
         )
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:  # refused before any work starts
         print(f"ridepsd-node: error: {error}", file=sys.stderr)
         return 2
+    except Exception:
+        if rclpy.ok():
+            raise  # a SIGTERM while starting up shuts the context down under rclpy's feet
     finally:
         if node is not None:
             node.get_logger().info("shutting down")
