@@ -15,6 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from ridepsd.online.config import MonitorConfig
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 from ridepsd.progress import ProgressBar
 from ridepsd_ros.bags import write_demo_bags
@@ -44,8 +45,9 @@ def main():
         for workers in args.workers:
             out = work / f"out_{workers}_{run}"
             start = time.perf_counter()
+            settings = {"speeds_kmh": args.speeds, "cache_dir": args.cache_dir or ""}
             report = analyze_many(
-                str(bags / "*"), out, config, cache_dir=args.cache_dir, workers=workers
+                str(bags / "*"), out, MonitorConfig.from_values(settings), workers=workers
             )
             times[workers].append(time.perf_counter() - start)
             assert len(report.analysed) == args.bags and not report.failed

@@ -14,6 +14,7 @@ pytest.importorskip("rosbags")
 
 from rosbags.highlevel import AnyReader
 
+from ridepsd.online.config import MonitorConfig
 from ridepsd.online.predictor import PredictorConfig
 from ridepsd_ros import bag_cli
 from ridepsd_ros.bags import TYPESTORE, write_demo_bags
@@ -21,7 +22,10 @@ from ridepsd_ros.fleet_bags import analyze_many
 
 # what `ridepsd bag analyze --speeds 100,120` builds (two grid speeds keep it quick)
 SPEEDS = "100,120"
-CONFIG = PredictorConfig(speeds_kmh=(100.0, 120.0))
+
+
+def _config(cache):
+    return MonitorConfig.from_values({"speeds_kmh": SPEEDS, "cache_dir": str(cache)})
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +39,7 @@ def fleet(tmp_path_factory):
     (mcap_file,) = (bags / "broken").glob("*.mcap")
     mcap_file.write_bytes(b"not an MCAP file")  # unreadable (a truncated one is salvaged)
     cache = root / "cache"
-    report = analyze_many(str(bags / "*"), root / "out", CONFIG, cache_dir=cache, workers=2)
+    report = analyze_many(str(bags / "*"), root / "out", _config(cache), workers=2)
     return root, report
 
 
@@ -51,7 +55,11 @@ def _messages(path):
 def _csv(path):
     with open(path) as handle:
         rows = list(csv.DictReader(handle))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    numbers = [k for k in rows[0] if k != "level"]
+    return {
+        **{k: np.array([float(r[k]) for r in rows]) for k in numbers},
+        "level": [r["level"] for r in rows],
+    }
 
 
 def test_every_good_bag_is_analysed_and_the_broken_one_reported(fleet):
@@ -75,6 +83,7 @@ def test_per_bag_results_equal_the_single_bag_command(fleet, tmp_path):
     # everything else (rows, topics, stamps, counters) exactly.
     ours, theirs = _csv(f"{fleet_out}.csv"), _csv(f"{single}.csv")
     assert ours.keys() == theirs.keys()
+    assert ours.pop("level") == theirs.pop("level")
     for name in ours:
         np.testing.assert_allclose(ours[name], theirs[name], rtol=1e-12)
     summary_ours = json.loads(Path(f"{fleet_out}.json").read_text())
@@ -99,9 +108,7 @@ def test_a_copy_of_a_bag_gives_the_same_summary(fleet):
 def test_a_rerun_does_no_repeated_work(fleet):
     root, _ = fleet
     done = {k: (root / "out" / k / "done.json").stat().st_mtime_ns for k in ("run_a", "run_c")}
-    again = analyze_many(
-        str(root / "bags" / "*"), root / "out", CONFIG, cache_dir=root / "cache", workers=2
-    )
+    again = analyze_many(str(root / "bags" / "*"), root / "out", _config(root / "cache"), workers=2)
     assert sorted(again.skipped) == ["awkward_b", "run_a", "run_c"]
     assert again.analysed == [] and list(again.failed) == ["broken"]  # tried again, still broken
     for key, stamp in done.items():

@@ -29,12 +29,11 @@ from ridepsd.errors import route_warnings
 from ridepsd.online.config import MonitorConfig
 from ridepsd.online.health import Level
 from ridepsd.online.outputs import UNLOADING
-from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor
-from ridepsd.online.session import build_predictor
+from ridepsd.online.predictor import Predictor
 from ridepsd.online.workers import single_blas_thread
-from ridepsd.solvers.moving import SOLVERS
 
-from .bags import TYPESTORE, Analysis, BagError, plot_analysis, read_inputs
+from .bag_verbs.common import add_settings_arguments, preflight, settings
+from .bags import TYPESTORE, Analysis, plot_analysis
 from .measured_bags import estimate_summary, with_bag_inputs, write_estimate
 from .node import RideMonitorNode
 from .replay import BagPlayer, BagRecorder, LockStep
@@ -313,51 +312,7 @@ def run(
     return analysis
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line of the main job; returns the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    here = Path(__file__).resolve().parents[2]
-    parser.add_argument("--bag", default=str(here / "bags" / "run_a"))
-    parser.add_argument("--out", default="out/main_job")
-    parser.add_argument("--rate", type=float, default=10.0, help="replay speed-up")
-    parser.add_argument(
-        "--params-file", help="the node's parameter YAML (ros__parameters) it is started with"
-    )
-    parser.add_argument("--solver", choices=SOLVERS, help="default 'harmonic'")
-    parser.add_argument("--speeds", help=f"predictor grid, km/h (default {DEFAULT_SPEEDS})")
-    parser.add_argument("--cache-dir")
-    args = parser.parse_args(argv)
-    # in-process only: no discovery traffic leaves this process unless asked for
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    single_blas_thread()  # as the node's entry point: its products are small
-    route_warnings(lambda text: print(f"main job: warning: {text}", file=sys.stderr))
-    start = time.perf_counter()
-    try:  # everything that can be checked is checked before the (long) precompute
-        if not args.rate > 0:
-            raise ValueError(f"--rate {args.rate:g}: must be > 0")
-        inputs = read_inputs(args.bag)
-        if inputs.damage:
-            print(f"main job: warning: {inputs.damage}", file=sys.stderr)
-        if (Path(args.out) / "outputs").exists():
-            raise BagError(f"{args.out}/outputs exists; choose another --out")
-        values = MonitorConfig.from_yaml(args.params_file).changed() if args.params_file else {}
-        values.setdefault("precompute_jobs", os.cpu_count() or 1)
-        for option, name in (
-            ("solver", "solver"),
-            ("speeds", "speeds_kmh"),
-            ("cache_dir", "cache_dir"),
-        ):
-            if getattr(args, option) is not None:
-                values[name] = getattr(args, option)
-        config = with_bag_inputs(values, args.bag)
-        predictor = build_predictor(config)
-        problem = predictor.check_cache()
-        if problem:
-            raise ValueError(f"{problem}; give a writable folder with --cache-dir")
-    except (ValueError, OSError) as error:  # BagError and ConfigError included
-        print(f"main job: error: {error}", file=sys.stderr)
-        return 2
-    analysis = run(args.bag, args.out, predictor, rate=args.rate, config=config)
+def _report(analysis: Analysis, args, elapsed_s: float) -> None:
     replay = analysis.replay
     print(
         f"replayed {replay['messages']} messages in {replay['wall_s']:.1f} s: "
@@ -377,9 +332,36 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"wrote {args.out}/outputs (MCAP bag) and {args.out}/std.png"
         + (f", {args.out}/estimate/" if analysis.estimates else "")
-        + " in "
-        f"{time.perf_counter() - start:.0f} s"
+        + f" in {elapsed_s:.0f} s"
     )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of the main job; returns the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    here = Path(__file__).resolve().parents[2]
+    parser.add_argument("--bag", default=str(here / "bags" / "run_a"))
+    parser.add_argument("--out", default="out/main_job")
+    parser.add_argument("--rate", type=float, default=10.0, help="replay speed-up")
+    add_settings_arguments(parser, topics=False)
+    args = parser.parse_args(argv)
+    # in-process only: no discovery traffic leaves this process unless asked for
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    single_blas_thread()  # as the node's entry point: its products are small
+    route_warnings(lambda text: print(f"main job: warning: {text}", file=sys.stderr))
+    start = time.perf_counter()
+    try:  # everything that can be checked is checked before the (long) precompute
+        if not args.rate > 0:
+            raise ValueError(f"--rate {args.rate:g}: must be > 0")
+        values = settings(args, precompute_jobs=os.cpu_count() or 1)
+        _, config, predictor = preflight(
+            args.bag, Path(args.out) / "outputs", values, prog="main job"
+        )
+    except (ValueError, OSError) as error:  # BagError and ConfigError included
+        print(f"main job: error: {error}", file=sys.stderr)
+        return 2
+    analysis = run(args.bag, args.out, predictor, rate=args.rate, config=config)
+    _report(analysis, args, time.perf_counter() - start)
     return 0
 
 

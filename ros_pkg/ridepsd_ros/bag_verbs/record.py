@@ -1,0 +1,53 @@
+"""``ridepsd bag record OUT_BAG TOPIC [TOPIC ...]``: record topics to MCAP until Ctrl-C."""
+
+from __future__ import annotations
+
+import time
+
+from ..bags import BagError
+from .live import ros_graph
+
+__all__ = ["add_arguments", "main"]
+
+HELP = "record topics to an MCAP bag until Ctrl-C"
+DISCOVERY_S = 5.0  # how long to look for the topics' publishers
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("out_bag")
+    parser.add_argument("topics", nargs="+")
+
+
+def _types(executor, topics) -> dict:
+    """topic -> type of every topic that has a publisher within DISCOVERY_S."""
+    import rclpy
+
+    probe = rclpy.create_node("ridepsd_bag_probe")
+    types, end = {}, time.monotonic() + DISCOVERY_S
+    while time.monotonic() < end and len(types) < len(topics):
+        executor.spin_once(timeout_sec=0.1)
+        known = dict(probe.get_topic_names_and_types())
+        types = {t: known[t][0] for t in topics if t in known}
+    probe.destroy_node()
+    missing = sorted(set(topics) - set(types))
+    if missing:
+        raise BagError(f"no publisher found for {missing} within {DISCOVERY_S:g} s")
+    return types
+
+
+def main(args, ros_args=()) -> int:
+    import rclpy
+
+    from ..replay import BagRecorder
+
+    with ros_graph(list(ros_args)) as executor:
+        recorder = BagRecorder(args.out_bag, _types(executor, args.topics))
+        executor.add_node(recorder)
+        try:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            recorder.close()
+            print(f"recorded {recorder.count} messages to {args.out_bag}")
+            recorder.destroy_node()
+    return 0
