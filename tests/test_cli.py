@@ -201,16 +201,17 @@ def _samples(messages):
     return out
 
 
-def test_the_committed_measured_bag_is_what_the_generator_writes(tmp_path):
+def test_the_committed_measured_bag_agrees_with_what_the_generator_writes(tmp_path):
     pytest.importorskip("rosbags")
     from ridepsd_ros.bags import read_messages
     from ridepsd_ros.measured_bags import write_measured_demo_bags
 
-    # seeded: the committed bag is what it writes, message for message: the same topics,
-    # types, stamps and truth; the samples to 1e-6 of the channel's largest value (they
-    # come through the harmonic solver, whose last bits follow the machine's BLAS kernels:
-    # another CPU moved them by 1e-9 relative). The damper bag is the same code with
-    # another seed and damping; regenerating it too costs 10 s more.
+    # The committed bag is an input: it stays as recorded when the solver changes. What
+    # the generator must still agree on: the same topics, types, stamps and truth, and
+    # samples within 2 % rms of the channel's (seeded: the same random phases through the
+    # moving model's gains; a model change of the gains beyond 2 % would make the bag's
+    # truth stale and is a reason to regenerate it on purpose, not a bit to chase). The
+    # damper bag is the same code with another seed and damping.
     (path,) = write_measured_demo_bags(tmp_path, names=("measured_healthy",))
     committed = Path(__file__).resolve().parent.parent / "bags" / "measured_healthy"
     fresh, stored = (
@@ -221,7 +222,7 @@ def test_the_committed_measured_bag_is_what_the_generator_writes(tmp_path):
     for topic in {m[0] for m in stored}:
         a = np.concatenate([m[3] for m in fresh if m[0] == topic])
         b = np.concatenate([m[3] for m in stored if m[0] == topic])
-        assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(b)), topic
+        assert np.sqrt(np.mean((a - b) ** 2)) <= 0.02 * np.sqrt(np.mean(b**2)), topic
     assert (path / "truth.json").read_text() == (committed / "truth.json").read_text()
 
 

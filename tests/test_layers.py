@@ -132,3 +132,28 @@ def test_a_cycle_and_an_upward_import_would_be_caught(tmp_path):
     assert _layer("ridepsd.online.predictor") > _layer("ridepsd.model.a")
     graph = {"ridepsd.model.a": {"ridepsd.model.b"}, "ridepsd.model.b": {"ridepsd.model.a"}}
     assert _cycles(graph) == [["ridepsd.model.a", "ridepsd.model.b", "ridepsd.model.a"]]
+
+
+def test_the_ros_layer_stays_thin():
+    # the node is parameters -> session -> publishers (the logic is the core's), and no
+    # function of the ROS package is longer than a screen
+    assert len((ROS / "node.py").read_text().splitlines()) <= 250
+    long = []
+    for path in sorted(ROS.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > 60:
+                long.append(f"{path.name}:{node.name}")
+    assert long == []
+
+
+def test_the_ros_layer_holds_no_physics():
+    # no solver, model or estimator is called from the ROS package: it reaches them
+    # through the session, the configuration and the outputs
+    physics = ("ridepsd.solvers", "ridepsd.indicators.comfort", "ridepsd.indicators.safety")
+    found = {
+        f"{path.name}: {module}"
+        for path in sorted(ROS.rglob("*.py"))
+        for module in _imports(path, _module_name(path, ROS, "ridepsd_ros"))
+        if module.startswith(physics)
+    }
+    assert found == set()

@@ -15,6 +15,7 @@ import csv
 import json
 import math
 import shutil
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -208,27 +209,29 @@ def read_messages(path: str | Path, topics=None) -> BagMessages:
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
+def _text(buffer, at):
+    """An MCAP string (uint32 length, UTF-8) at ``at``, and where it ends."""
+    (n,) = struct.unpack_from("<I", buffer, at)
+    return buffer[at + 4 : at + 4 + n].decode(), at + 4 + n
+
+
+def _records(buffer, at, end):
+    """(opcode, body, complete) of every MCAP record in buffer[at:end]."""
+    while at + 9 <= end:
+        opcode, length = buffer[at], struct.unpack_from("<Q", buffer, at + 1)[0]
+        body_end = at + 9 + length
+        yield opcode, buffer[at + 9 : min(body_end, end)], body_end <= end
+        at = body_end
+
+
 def _salvage_mcap(path: Path, topics) -> BagMessages | None:
     """The complete records of a truncated, uncompressed MCAP file (None if it is not
     one): schemas, channels and messages up to the break, inside chunks too."""
-    import struct
-
     data = path.read_bytes()
     if not data.startswith(_MCAP_MAGIC):
         return None
     schemas, channels, messages = {}, {}, []
-
-    def text(buffer, at):
-        (n,) = struct.unpack_from("<I", buffer, at)
-        return buffer[at + 4 : at + 4 + n].decode(), at + 4 + n
-
-    def records(buffer, at, end):
-        """(opcode, body) of every complete record in buffer[at:end]."""
-        while at + 9 <= end:
-            opcode, length = buffer[at], struct.unpack_from("<Q", buffer, at + 1)[0]
-            body_end = at + 9 + length
-            yield opcode, buffer[at + 9 : min(body_end, end)], body_end <= end
-            at = body_end
+    text, records = _text, _records
 
     def take(opcode, body, complete):
         if opcode == 0x06:  # chunk: its records are readable up to the break
@@ -400,11 +403,22 @@ def analyze_bag(
     if scratch.exists():
         shutil.rmtree(scratch)
     scratch.mkdir()
-    partial = scratch / out_bag.name
+    analysis = _replay(session, events, scratch / out_bag.name)
+    analysis.damage = inputs.damage
+    (scratch / out_bag.name).rename(out_bag)
+    scratch.rmdir()
+    _write_summary(out_bag, analysis, session.channels)
+    return analysis
+
+
+def _replay(session: MonitorSession, events: list, path: Path) -> Analysis:
+    """The bag's events through the session as the node takes them, every output written
+    to the bag at ``path`` with the stamp of the message that caused it."""
     analysis = Analysis()
     first_stamp = events[0][0] if events else START_NS
+    measured = session.config.measured_inputs()
     types = {**output_topics(session.channels), **measured_output_topics(measured)}
-    with Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connection = {t: writer.add_connection(t, m, typestore=TYPESTORE) for t, m in types.items()}
 
         def write(outputs, stamp=None):
@@ -430,10 +444,6 @@ def analyze_bag(
         analysis.measured_counts = dict(sorted(session.observation.counts.items()))
         analysis.estimates = list(session.recent_estimates)
         analysis.settings = session.observation.settings
-    analysis.damage = inputs.damage
-    partial.rename(out_bag)
-    scratch.rmdir()
-    _write_summary(out_bag, analysis, session.channels)
     return analysis
 
 

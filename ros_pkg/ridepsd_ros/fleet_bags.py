@@ -142,42 +142,45 @@ def analyze_many(
         raise BagError("two bags map to the same output folder; use a narrower pattern")
     todo = [b for b in bags if not (out / keys[b] / "done.json").exists()]
     report = FleetReport(skipped=[keys[b] for b in bags if b not in todo])
-    predictor = build_predictor(config)
-    cache = str(predictor.cache.directory)
     if todo:
         with dask_client(scheduler, workers) as client:  # explains a missing Dask
-            import distributed
-
-            missing = predictor.missing_speeds_kmh()
-            speeds = [
-                client.submit(
-                    precompute_one, predictor.params, predictor.config, kmh, cache, pure=False
-                )
-                for kmh in missing
-            ]
-            client.gather(speeds)  # a failure here stops the run: no bag could be analysed
-            futures = {
-                client.submit(
-                    analyze_one,
-                    bag,
-                    str(out / keys[bag]),
-                    config,
-                    topics or {},
-                    pure=False,
-                ): bag
-                for bag in todo
-            }
-            for done, future in enumerate(distributed.as_completed(futures), start=1):
-                bag = futures[future]
-                try:
-                    future.result()
-                    report.analysed.append(keys[bag])
-                except Exception as error:  # one bag's failure does not stop the others
-                    report.failed[keys[bag]] = f"{type(error).__name__}: {error}"
-                if progress is not None:
-                    progress(done, len(futures))
+            _precompute_on(client, build_predictor(config))
+            tasks = {bag: (str(out / keys[bag]), config, topics or {}) for bag in todo}
+            _analyze_on(client, tasks, keys, report, progress)
     report.summary = write_summary(out, keys, report.failed, limits or FleetLimits())
     return report
+
+
+def _precompute_on(client, predictor: Predictor) -> None:
+    """The predictor's missing speeds into its cache, a task each; a failure stops the
+    run (no bag could be analysed)."""
+    cache = str(predictor.cache.directory)
+    missing = predictor.missing_speeds_kmh()
+    client.gather(
+        [
+            client.submit(
+                precompute_one, predictor.params, predictor.config, kmh, cache, pure=False
+            )
+            for kmh in missing
+        ]
+    )
+
+
+def _analyze_on(client, tasks: dict, keys: dict, report: FleetReport, progress) -> None:
+    """One task per bag (bag -> arguments of :func:`analyze_one`); a bag's failure is
+    reported and does not stop the others."""
+    import distributed
+
+    futures = {client.submit(analyze_one, bag, *a, pure=False): bag for bag, a in tasks.items()}
+    for done, future in enumerate(distributed.as_completed(futures), start=1):
+        bag = futures[future]
+        try:
+            future.result()
+            report.analysed.append(keys[bag])
+        except Exception as error:  # one bag's failure does not stop the others
+            report.failed[keys[bag]] = f"{type(error).__name__}: {error}"
+        if progress is not None:
+            progress(done, len(futures))
 
 
 def _quantities(rows: list[dict]) -> list[str]:

@@ -59,6 +59,71 @@ SPEED_RATE_HZ = 10.0
 SPEED_TAIL_S = 2.5
 
 
+def _header(time_s: float, frame: str):
+    types = TYPESTORE.types
+    sec, nanosec = divmod(START_NS + round(time_s * 1e9), 1_000_000_000)
+    stamp = types["builtin_interfaces/msg/Time"](sec=int(sec), nanosec=int(nanosec))
+    return types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
+
+
+def _imu_events(spec, times, x, order) -> list:
+    """One Imu per sample, gravity added as an IMU reports it (bag time: the sample's)."""
+    types = TYPESTORE.types
+    Quaternion, Vector3 = types["geometry_msgs/msg/Quaternion"], types["geometry_msgs/msg/Vector3"]
+    unknown = np.zeros(9)
+    unknown[0] = -1.0  # REP 145: no orientation / angular rate from this sensor
+    events = []
+    for t, value in zip(times, x, strict=True):
+        message = types[IMU](
+            header=_header(t, spec.frame_id),
+            orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+            orientation_covariance=unknown,
+            angular_velocity=Vector3(x=0.0, y=0.0, z=0.0),
+            angular_velocity_covariance=unknown,
+            linear_acceleration=Vector3(x=0.0, y=0.0, z=float(value) + spec.gravity_mps2),
+            linear_acceleration_covariance=np.zeros(9),
+        )
+        events.append((t, order, spec.topic, TYPESTORE.serialize_cdr(message, IMU)))
+    return events
+
+
+def _batch_events(spec, times, x, order) -> list:
+    """LaserScan batches of BATCH_S (bag time: the batch's last sample's)."""
+    n = round(BATCH_S * spec.sample_rate_hz)
+    full_scale = spec.full_scale_mps2 or 0.0
+    events = []
+    for i in range(0, x.size, n):
+        chunk = x[i : i + n].astype(np.float32)
+        message = TYPESTORE.types[BATCH](
+            header=_header(times[i], spec.frame_id),
+            angle_min=0.0,
+            angle_max=0.0,
+            angle_increment=0.0,
+            time_increment=1.0 / spec.sample_rate_hz,
+            scan_time=chunk.size / spec.sample_rate_hz,
+            range_min=-full_scale,
+            range_max=full_scale,
+            ranges=chunk,
+            intensities=np.zeros(0, dtype=np.float32),
+        )
+        t_last = times[min(i + n, x.size) - 1]
+        events.append((t_last, order, spec.topic, TYPESTORE.serialize_cdr(message, BATCH)))
+    return events
+
+
+def _channel_events(record: MeasuredRecord, name: str, spec, order: int) -> list:
+    """A channel's messages at its sensor's rate (decimated with a zero-phase FIR)."""
+    factor = record.sample_rate_hz / spec.sample_rate_hz
+    if abs(factor - round(factor)) > 1e-9:
+        raise ValueError(f"{name}: {spec.sample_rate_hz} Hz does not divide the record's rate")
+    x = record.channels[name]
+    if round(factor) > 1:
+        x = scipy.signal.decimate(x, round(factor), ftype="fir", zero_phase=True)
+    times = record.start_s + np.arange(x.size) / spec.sample_rate_hz
+    events = _imu_events if spec.kind == "imu" else _batch_events
+    return events(spec, times, x, order)
+
+
 def write_measured_bag(
     path,
     record: MeasuredRecord,
@@ -69,7 +134,7 @@ def write_measured_bag(
 ) -> Path:
     """Write ``record`` as a bag at ``path`` (replaced if present).
 
-    ``inputs``: channel -> :class:`~ridepsd_ros.measured.MeasuredInput` (its rate must
+    ``inputs``: channel -> :class:`~ridepsd.online.config.MeasuredInput` (its rate must
     divide the record's: the channel is decimated with a zero-phase FIR filter). The bag
     time of a sample message is its last sample's time (when a logger has it); stamps
     start at the bags' fixed epoch. ``truth`` is written as ``truth.json`` beside.
@@ -78,17 +143,6 @@ def write_measured_bag(
     if path.exists():
         shutil.rmtree(path)
     Float64, UInt8 = TYPESTORE.types[FLOAT64], TYPESTORE.types[UINT8]
-    types = TYPESTORE.types
-    Header, Time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
-    Quaternion, Vector3 = types["geometry_msgs/msg/Quaternion"], types["geometry_msgs/msg/Vector3"]
-    Imu, Scan = types[IMU], types[BATCH]
-    unknown = np.zeros(9)
-    unknown[0] = -1.0  # REP 145: no orientation / angular rate from this sensor
-
-    def header(time_s: float, frame: str):
-        sec, nanosec = divmod(START_NS + round(time_s * 1e9), 1_000_000_000)
-        return Header(stamp=Time(sec=int(sec), nanosec=int(nanosec)), frame_id=frame)
-
     events = []  # (bag time s, order, topic, cdr)
     t_end = record.start_s + record.n_samples / record.sample_rate_hz
     # the logger keeps logging the speed SPEED_TAIL_S after the accelerometers stop: the
@@ -100,55 +154,14 @@ def write_measured_bag(
         cdr = TYPESTORE.serialize_cdr(UInt8(data=np.uint8(value)), UINT8)
         events.append((t, 1, "/track_class", cdr))
     for order, (name, spec) in enumerate(inputs.items(), start=2):
-        factor = record.sample_rate_hz / spec.sample_rate_hz
-        if abs(factor - round(factor)) > 1e-9:
-            raise ValueError(f"{name}: {spec.sample_rate_hz} Hz does not divide the record's rate")
-        x = record.channels[name]
-        if round(factor) > 1:
-            x = scipy.signal.decimate(x, round(factor), ftype="fir", zero_phase=True)
-        times = record.start_s + np.arange(x.size) / spec.sample_rate_hz
-        if spec.kind == "imu":
-            for t, value in zip(times, x, strict=True):
-                message = Imu(
-                    header=header(t, spec.frame_id),
-                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
-                    orientation_covariance=unknown,
-                    angular_velocity=Vector3(x=0.0, y=0.0, z=0.0),
-                    angular_velocity_covariance=unknown,
-                    linear_acceleration=Vector3(x=0.0, y=0.0, z=float(value) + spec.gravity_mps2),
-                    linear_acceleration_covariance=np.zeros(9),
-                )
-                events.append((t, order, spec.topic, TYPESTORE.serialize_cdr(message, IMU)))
-            continue
-        n = round(BATCH_S * spec.sample_rate_hz)
-        full_scale = spec.full_scale_mps2 or 0.0
-        for i in range(0, x.size, n):
-            chunk = x[i : i + n].astype(np.float32)
-            message = Scan(
-                header=header(times[i], spec.frame_id),
-                angle_min=0.0,
-                angle_max=0.0,
-                angle_increment=0.0,
-                time_increment=1.0 / spec.sample_rate_hz,
-                scan_time=chunk.size / spec.sample_rate_hz,
-                range_min=-full_scale,
-                range_max=full_scale,
-                ranges=chunk,
-                intensities=np.zeros(0, dtype=np.float32),
-            )
-            t_last = times[min(i + n, x.size) - 1]
-            events.append((t_last, order, spec.topic, TYPESTORE.serialize_cdr(message, BATCH)))
+        events += _channel_events(record, name, spec, order)
     events.sort(key=lambda e: (e[0], e[1]))
+    types = {"/speed": FLOAT64, **({"/track_class": UINT8} if class_messages else {})}
+    types.update({spec.topic: KINDS[spec.kind] for spec in inputs.values()})
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {"/speed": writer.add_connection("/speed", FLOAT64, typestore=TYPESTORE)}
-        if class_messages:
-            connections["/track_class"] = writer.add_connection(
-                "/track_class", UINT8, typestore=TYPESTORE
-            )
-        for spec in inputs.values():
-            connections[spec.topic] = writer.add_connection(
-                spec.topic, KINDS[spec.kind], typestore=TYPESTORE
-            )
+        connections = {
+            t: writer.add_connection(t, m, typestore=TYPESTORE) for t, m in types.items()
+        }
         for t, _, topic, cdr in events:
             writer.write(connections[topic], START_NS + round(t * 1e9), cdr)
     if truth is not None:

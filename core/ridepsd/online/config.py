@@ -48,6 +48,7 @@ __all__ = [
     "Setting",
     "measured_input_topic",
     "measured_settings",
+    "setting",
 ]
 
 GRAVITY_MPS2 = 9.80665
@@ -250,6 +251,11 @@ SETTINGS: tuple[Setting, ...] = (
     ),
 )
 _BY_NAME = {s.name: s for s in SETTINGS}
+
+
+def setting(name: str) -> Setting:
+    """The top-level setting ``name`` (KeyError if there is none)."""
+    return _BY_NAME[name]
 
 
 def measured_input_topic(channel: str) -> str:

@@ -6,10 +6,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ridepsd.online.config import MonitorConfig
+from ridepsd.online.config import MonitorConfig, setting
 from ridepsd.online.predictor import DEFAULT_SPEEDS
 from ridepsd.online.session import MonitorSession, build_predictor
-from ridepsd.solvers.moving import SOLVERS
 
 from ..bags import BagError, BagInputs, read_inputs
 from ..measured_bags import with_bag_inputs
@@ -42,7 +41,7 @@ def add_settings_arguments(parser, *, topics: bool = True) -> None:
         parser.add_argument("--speed-topic", default="/speed")
         parser.add_argument("--class-topic", default="/track_class")
         parser.add_argument("--spectrum", help="'fra', 'fra_only' or a name (default 'fra')")
-    parser.add_argument("--solver", choices=SOLVERS, help="default 'harmonic'")
+    parser.add_argument("--solver", choices=setting("solver").choices, help="default 'harmonic'")
     parser.add_argument("--speeds", help=f"predictor speed grid, km/h (default {DEFAULT_SPEEDS})")
     parser.add_argument("--cache-dir")
 
