@@ -1,7 +1,8 @@
 """Live equals offline for any settings: a node parameter file that changes every setting
 from its default, run by the live node (lock-stepped replay) and by `ridepsd bag analyze
 --params-file`, gives the same messages bit for bit, for a prediction bag and a measured
-bag."""
+bag, the frequency axis included, the live node filling the empty cache as it replays
+and the analysis reading it."""
 
 import csv
 import io
@@ -18,7 +19,6 @@ from rosbags.highlevel import AnyReader
 
 from ridepsd.model.params import format_parameters, monitor_parameters
 from ridepsd.online.config import SETTINGS, MonitorConfig, measured_settings
-from ridepsd.online.session import build_predictor
 from ridepsd_ros.bag_cli import main as bag_main
 from ridepsd_ros.bags import TYPESTORE, write_input_bag
 from ridepsd_ros.main_job import run
@@ -73,11 +73,11 @@ def _every_setting(tmp_path: Path) -> dict:
 
 
 def _messages(path: Path) -> dict:
-    """topic -> [(stamp, data)] of a bag's per-update topics (diagnostics run on a timer)."""
+    """topic -> [(stamp, data)] of a bag's topics (diagnostics run on a timer: left out)."""
     out: dict = {}
     with AnyReader([path], default_typestore=TYPESTORE) as reader:
         for c, stamp, raw in reader.messages():
-            if c.topic in ("/diagnostics", "/ride_monitor/frequencies"):
+            if c.topic == "/diagnostics":
                 continue
             data = np.atleast_1d(np.asarray(reader.deserialize(raw, c.msgtype).data))
             out.setdefault(c.topic, []).append((stamp, data))
@@ -85,13 +85,13 @@ def _messages(path: Path) -> dict:
 
 
 def _live_and_offline(bag: Path, params_file: Path, tmp_path: Path):
+    """The live node first, filling the empty cache as it replays (as `make demo` on a
+    new machine), then `ridepsd bag analyze --params-file` reading that cache."""
     config = MonitorConfig.from_yaml(params_file)
-    # the cache filled once: the node and the analysis both read it, as on a vehicle
-    build_predictor(config).prepare(jobs=2)
+    live = run(bag, tmp_path / "live", None, rate=1000.0, config=config, stream=io.StringIO())
     out = tmp_path / "offline"
     args = ["analyze", str(bag), "--out", str(out), "--params-file", str(params_file)]
     assert bag_main(args) == 0
-    live = run(bag, tmp_path / "live", None, rate=1000.0, config=config, stream=io.StringIO())
     return live, _messages(tmp_path / "live" / "outputs"), _messages(out), out
 
 

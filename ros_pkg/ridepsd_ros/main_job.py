@@ -96,19 +96,16 @@ class MainJob:
         self.session = self.node.session
         measured = config.measured_inputs()
         self.measured_topics = {resolve(s.topic): name for name, s in measured.items()}
-        # what offline analysis writes (the latched frequency axis is published before
-        # the recorder exists and arrives late), and the diagnostics
-        self.per_update = {
-            t: m
-            for t, m in output_topics(self.session.channels).items()
-            if t != frequencies_topic()
-        }
+        # what offline analysis writes (the frequency axis, latched, arrives once the
+        # recorder subscribes), and the diagnostics
+        self.per_update = dict(output_topics(self.session.channels))
         self.per_update.update(measured_output_topics(measured))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.recorder = BagRecorder(
             out_dir / "outputs",
             {**self.per_update, "/diagnostics": DIAGNOSTICS},
             stamp=lambda: self.player.stamp_ns,  # the bag time of the input being handled
+            latched={frequencies_topic()},
             context=self.context,
         )
         self.listener = self._listen(bool(measured))
@@ -301,7 +298,8 @@ def run(
     rclpy.init(context=context)
     try:
         job = MainJob(context, bag, out_dir, predictor, config, rate, stream or sys.stdout)
-        job.replay()
+        with single_blas_thread():  # as the node's own process runs
+            job.replay()
         analysis = job.result(rate)
         job.close()
     finally:

@@ -22,10 +22,16 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosgraph_msgs.msg import Clock
 
 from .bags import TYPESTORE, BagError, read_messages
+
+# how a late subscriber still receives a latched message (the node's frequency axis)
+_LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 __all__ = ["BagPlayer", "BagRecorder", "LockStep", "ReplayStalled", "message_class"]
 
@@ -206,6 +212,8 @@ class BagRecorder(Node):
     """Records ``topics`` (name -> type name) to an MCAP bag at ``path`` until closed.
 
     Each message is stamped with ``stamp()`` (ns) when given, else with the node clock.
+    The topics in ``latched`` are subscribed reliable and transient local, so a message
+    published before the recorder existed (a latched frequency axis) is recorded too.
     :attr:`received` counts the messages per topic.
     """
 
@@ -215,6 +223,7 @@ class BagRecorder(Node):
         topics: dict[str, str],
         *,
         stamp: Callable[[], int] | None = None,
+        latched=(),
         **kwargs,
     ):
         super().__init__("bag_recorder", **kwargs)
@@ -231,11 +240,12 @@ class BagRecorder(Node):
             self.connections[topic] = self.writer.add_connection(
                 topic, msgtype, typestore=TYPESTORE
             )
+            qos = _LATCHED if topic in latched else 100
             self.create_subscription(
                 message_class(msgtype),
                 topic,
                 lambda raw, t=topic: self._write(t, raw),
-                100,
+                qos,
                 raw=True,
             )
 

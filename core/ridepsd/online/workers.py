@@ -38,8 +38,9 @@ def _watch_parent(parent_pid: int) -> None:
         threading.Event().wait(_WATCHDOG_S)
 
 
-def single_blas_thread() -> None:
-    """Run this process's BLAS on one thread from now on.
+def single_blas_thread():
+    """Run this process's BLAS on one thread from now on (or, used as a context manager,
+    inside the ``with`` block only).
 
     For processes whose products are small or that already run one per core: a
     precompute worker (2 workers on 2 cores, each with OpenBLAS's 2 threads, spent 13
@@ -48,9 +49,10 @@ def single_blas_thread() -> None:
     0.1 s: 0.7 core-seconds per 9 new variance pieces in ``scripts/bench_node.py``).
     Set at run time with ``threadpoolctl``, which finds the BLAS library numpy loaded;
     an environment variable cannot once numpy is imported (a forked worker inherits
-    the parent's BLAS).
+    the parent's BLAS). The node, its offline analysis and the fleet's workers all run
+    on one thread, so they add in the same order and agree to the last bit.
     """
-    threadpool_limits(limits=1, user_api="blas")
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _initialise(parent_pid: int) -> None:

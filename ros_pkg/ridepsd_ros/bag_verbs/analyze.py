@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ridepsd.online.workers import single_blas_thread
 from ridepsd.progress import ProgressBar
 
 from ..bags import analyze_bag, plot_analysis
@@ -30,15 +31,16 @@ def main(args) -> int:
     )
     with ProgressBar(0, "precompute", "speeds") as bar:
         predictor.prepare(jobs=args.jobs, progress=bar.progress)
-    analysis = analyze_bag(
-        args.in_bag,
-        args.out,
-        predictor,
-        config=config,
-        inputs=inputs,
-        speed_topic=args.speed_topic,
-        class_topic=args.class_topic,
-    )
+    with single_blas_thread():  # as the node runs: the same sums, the same last bits
+        analysis = analyze_bag(
+            args.in_bag,
+            args.out,
+            predictor,
+            config=config,
+            inputs=inputs,
+            speed_topic=args.speed_topic,
+            class_topic=args.class_topic,
+        )
     plot = args.out.rstrip("/") + ".png"
     plot_analysis(analysis, plot)
     print(f"{len(analysis.rows)} publications; counts {analysis.counts}")
