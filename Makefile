@@ -15,7 +15,7 @@ CAR := body_mass=1.08,body_pitch_inertia=0.92,bogie_mass=0.95,bogie_pitch_inerti
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP_INSTALL) setuptools
-	$(PIP_INSTALL) --no-build-isolation -e '.[test,ros,fleet]'
+	$(PIP_INSTALL) --no-build-isolation -e '.[test,ros,fleet,view]'
 	touch $(STAMP)
 
 demo: $(STAMP)
