@@ -134,7 +134,8 @@ def _live(args, token, limits, ros_args) -> int:
     from .state import ViewState
 
     state = ViewState(node_name=args.node_name, **({"limits": limits} if limits else {}))
-    server = ViewServer(make_app(lambda t: state.snapshot(), token=token), args.host, args.port)
+    app = make_app(lambda t: state.snapshot(), token=token, live=state)
+    server = ViewServer(app, args.host, args.port)
     server.start()
     source = LiveSource(state, ros_args=ros_args).start()
     return _serve_until_stopped(server, source)

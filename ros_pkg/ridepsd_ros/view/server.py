@@ -59,9 +59,13 @@ def _authorized(request: web.Request, token: str | None) -> bool:
     return any(g and hmac.compare_digest(g.encode(), token.encode()) for g in given)
 
 
-def make_app(snapshot, *, token: str | None = None, bag: dict | None = None) -> web.Application:
+def make_app(
+    snapshot, *, token: str | None = None, bag: dict | None = None, live=None
+) -> web.Application:
     """The application: ``snapshot(time_s)`` gives the state's JSON (``time_s`` None:
-    now); ``bag`` ({"start_s", "end_s"}) for a recorded run (the page shows a slider)."""
+    now); ``live`` (a :class:`~ridepsd_ros.view.state.ViewState` that changes) sends each
+    page what changed since its last message; without it the WebSocket sends one full
+    snapshot (a recorded run: ``bag`` {"start_s", "end_s"}, the page shows a slider)."""
 
     @web.middleware
     async def guard(request, handler):
@@ -89,14 +93,18 @@ def make_app(snapshot, *, token: str | None = None, bag: dict | None = None) -> 
         ws = web.WebSocketResponse(heartbeat=10.0)
         await ws.prepare(request)
         reader = asyncio.ensure_future(_drain(ws))
-        sent = -1
+        loop = asyncio.get_running_loop()
         try:
-            while not ws.closed and not reader.done():
-                current = snapshot(None)
-                if current["version"] != sent:
-                    text = _dumps({**current, "bag": bag})
+            if live is None:
+                text = _dumps({**snapshot(None), "bag": bag})
+                await asyncio.wait_for(ws.send_str(text), SEND_TIMEOUT_S)
+                await reader  # nothing changes: wait for the page to go
+            cursor = None
+            while live is not None and not ws.closed and not reader.done():
+                if cursor is None or cursor["version"] != live.version:
+                    message, cursor = live.delta(cursor, loop.time())
+                    text = _dumps({**message, "bag": bag})
                     await asyncio.wait_for(ws.send_str(text), SEND_TIMEOUT_S)
-                    sent = current["version"]
                 await asyncio.sleep(PUSH_S)
         except (TimeoutError, ConnectionError):
             pass  # a slow or vanished client: dropped, nothing else waits on it

@@ -65,7 +65,9 @@ class LiveSource:
         """Subscribe to the node's topics not yet subscribed."""
         base = f"/{self.state.node_name}/"
         for topic, types in self.node.get_topic_names_and_types():
-            if topic.startswith(base) and topic not in self._subscribed and types[0] in _TYPES:
+            # the per-channel std scalars repeat ~/std: not taken (a third of the messages)
+            wanted = topic.startswith(base) and not topic.startswith(base + "std/")
+            if wanted and topic not in self._subscribed and types[0] in _TYPES:
                 self._subscribe(topic, types[0])
 
     def _spin(self) -> None:

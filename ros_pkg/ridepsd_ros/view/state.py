@@ -22,6 +22,8 @@ import threading
 from collections import deque
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ridepsd.estimation.diagnosis import ELEMENTS
 from ridepsd.indicators.limits import ERROR_FACTOR, WZ_ERROR_MARGIN, Limits
 from ridepsd.model.spectra import FRA_CLASSES, roughness_class_bounds
@@ -48,6 +50,14 @@ def _finite(value):
     return value if math.isfinite(value) else None
 
 
+def _listed(values: np.ndarray) -> list:
+    """An array as a JSON-able list, non-finite values as None."""
+    out = values.tolist()
+    if not np.all(np.isfinite(values)):
+        out = [v if math.isfinite(v) else None for v in out]
+    return out
+
+
 @dataclass
 class ViewState:
     """The view's memory (module docstring). Thread safe: the ROS side calls
@@ -64,8 +74,8 @@ class ViewState:
         self.time_s: float | None = None  # stamp of the latest message, s
         self.speed = None  # (time s, m/s)
         self.track_class = None  # (time s, class) of the track_class input
-        self.frequencies: list[float] = []
-        self.psd: dict[str, list] = {}
+        self.frequencies = np.zeros(0)
+        self.psd: dict[str, np.ndarray] = {}
         self.psd_units: dict[str, str] = {}
         self.updates: deque = deque(maxlen=self.history)  # (t, {quantity: value})
         self._pending: dict = {}  # the parts of the update being assembled
@@ -74,6 +84,8 @@ class ViewState:
         self.fault: dict | None = None
         self.statuses: dict[str, dict] = {}
         self.messages = 0
+        self.n_updates = self.n_sections = 0  # appended so far (the deltas' cursors)
+        self.psd_version = self.measured_version = 0
 
     # ---- messages in ----------------------------------------------------------------
     def take(self, topic: str, message, time_s: float) -> None:
@@ -94,10 +106,11 @@ class ViewState:
 
     def _output(self, name: str, message, time_s: float) -> None:
         if name == "frequencies":
-            self.frequencies = [float(f) for f in message.data]
+            self.frequencies = np.array(message.data, dtype=float)
         elif name.startswith("psd/"):
             channel = name[4:]
-            self.psd[channel] = [_finite(v) for v in message.data]
+            self.psd[channel] = np.array(message.data, dtype=float)  # a list when sent
+            self.psd_version += 1
             label = _label(message)
             self.psd_units[channel] = label[label.find("[") + 1 : label.find("]")]
         elif name == "std":
@@ -105,6 +118,7 @@ class ViewState:
             values = dict(zip(_channels(_label(message)), message.data, strict=False))
             self._pending = {"t": time_s, **{f"std:{c}": _finite(v) for c, v in values.items()}}
             self.updates.append(self._pending)
+            self.n_updates += 1
         elif name.startswith("comfort/") and self._pending:
             key = name[len("comfort/") :]
             if key == "unloading_ratio_peak":
@@ -123,9 +137,11 @@ class ViewState:
         rows = [list(message.data[i : i + n]) for i in range(0, len(message.data), n)]
         columns = {c: [_finite(r[k]) for r in rows] for k, c in enumerate(BAND_COLUMNS)}
         self.measured[channel] = columns
+        self.measured_version += 1
 
     def _roughness(self, message) -> None:
         row = dict(zip(ROUGHNESS_KEYS, (_finite(v) for v in message.data), strict=False))
+        self.n_sections += 1
         self.sections.append(
             {
                 "section": int(row["section"]),
@@ -175,6 +191,66 @@ class ViewState:
             "wheel_force_ratio": [lim.wheel_force_ratio, ERROR_FACTOR * lim.wheel_force_ratio],
         }
 
+    def _spectra(self) -> dict:
+        return {
+            "frequencies": _listed(self.frequencies),
+            "psd": {c: _listed(v) for c, v in self.psd.items()},
+            "psd_units": dict(self.psd_units),
+            "measured": self.measured,
+        }
+
+    def _small(self) -> dict:
+        """What every message to the page carries: the latest values, not the series."""
+        return {
+            "version": self.version,
+            "node": self.node_name,
+            "time_s": self.time_s,
+            "messages": self.messages,
+            "speed": self.speed,
+            "track_class": self.track_class,
+            "estimated_class": self.sections[-1]["class"] if self.sections else None,
+            "fault": self.fault,
+            "statuses": self.statuses,
+            "limits": self._limits(),
+            "window_s": self.window_s,
+        }
+
+    def delta(self, cursor: dict | None, now_s: float, spectra_every_s: float = 1.0):
+        """What a page that has seen up to ``cursor`` needs (None: everything, the
+        :meth:`snapshot`): the new updates and sections, and the spectra when they
+        changed, at most every ``spectra_every_s`` of ``now_s`` (a monotonic clock).
+        Returns (message, the new cursor). Keeps a long-running page's traffic to what
+        changed: one update is a few hundred bytes, the spectra tens of kB."""
+        if cursor is None:
+            message = self.snapshot()
+            with self._lock:
+                return message, self._cursor(now_s, message["version"])
+        with self._lock:
+            message = {**self._small(), "full": False}
+            new = min(self.n_updates - cursor["updates"], len(self.updates))
+            message["updates"] = list(self.updates)[len(self.updates) - new :] if new else []
+            new = min(self.n_sections - cursor["sections"], len(self.sections))
+            message["sections"] = list(self.sections)[len(self.sections) - new :] if new else []
+            due = now_s - cursor["spectra_s"] >= spectra_every_s
+            changed = (self.psd_version, self.measured_version) != cursor["spectra"]
+            spectra_s = cursor["spectra_s"]
+            if due and changed:
+                message.update(self._spectra())
+                spectra_s = now_s
+            next_cursor = self._cursor(spectra_s, self.version)
+            if not (due and changed):
+                next_cursor["spectra"] = cursor["spectra"]
+            return message, next_cursor
+
+    def _cursor(self, spectra_s: float, version: int) -> dict:
+        return {
+            "updates": self.n_updates,
+            "sections": self.n_sections,
+            "spectra": (self.psd_version, self.measured_version),
+            "spectra_s": spectra_s,
+            "version": version,
+        }
+
     def snapshot(self) -> dict:
         """Everything the page draws, as JSON-able values (the time series trimmed to the
         last ``window_s`` of updates)."""
@@ -183,26 +259,14 @@ class ViewState:
             if recent:
                 start = recent[-1]["t"] - self.window_s
                 recent = [u for u in recent if u["t"] >= start]
-            estimated = self.sections[-1]["class"] if self.sections else None
             return {
-                "version": self.version,
-                "node": self.node_name,
-                "time_s": self.time_s,
-                "messages": self.messages,
-                "speed": self.speed,
-                "track_class": self.track_class,
-                "estimated_class": estimated,
+                **self._small(),
+                "full": True,
                 "updates": recent,
-                "frequencies": self.frequencies,
-                "psd": self.psd,
-                "psd_units": self.psd_units,
-                "measured": self.measured,
+                **self._spectra(),
                 "sections": list(self.sections),
                 "class_bounds": {
                     str(c): [lo, hi if math.isfinite(hi) else None]
                     for c, (lo, hi) in roughness_class_bounds().items()
                 },
-                "fault": self.fault,
-                "statuses": self.statuses,
-                "limits": self._limits(),
             }

@@ -234,6 +234,20 @@ function draw(s) {
   document.body.dataset.drawn = "yes";
 }
 
+// a live delta: the latest values, the new updates and sections, the spectra if changed
+function merge(old, delta) {
+  const updates = old.updates.concat(delta.updates);
+  const start = updates.length ? updates[updates.length - 1].t - delta.window_s : 0;
+  const merged = { ...old, ...delta, full: true };
+  merged.updates = updates.filter((u) => u.t >= start);
+  merged.sections = old.sections.concat(delta.sections).slice(-2000);
+  for (const key of ["frequencies", "psd", "psd_units", "measured"]) {
+    if (!(key in delta)) merged[key] = old[key];
+  }
+  merged.class_bounds = old.class_bounds;
+  return merged;
+}
+
 function token() {
   return new URLSearchParams(location.search).get("token");
 }
@@ -246,7 +260,8 @@ function connect() {
   ws.onmessage = (event) => {
     const s = JSON.parse(event.data);
     if (s.bag) { setupSlider(s.bag); }
-    if (!s.bag || !sliderMoved) draw(s);
+    if (s.bag && sliderMoved) return;
+    draw(s.full || !state ? s : merge(state, s));
   };
   ws.onclose = () => {
     $("link").textContent = "reconnecting";
