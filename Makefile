@@ -22,10 +22,13 @@ demo: $(STAMP)
 	@mkdir -p $(OUT)
 	rm -rf $(OUT)/main_job
 	$(BIN)/python -m ridepsd_ros.main_job --bag bags/run_a --out $(OUT)/main_job --rate 10
+	$(BIN)/ridepsd view --bag $(OUT)/main_job/outputs --bag bags/run_a --screenshot $(OUT)/main_job/view.png
 	rm -rf $(OUT)/main_job_measured $(OUT)/damper $(OUT)/damper.*
 	$(BIN)/python -m ridepsd_ros.main_job --bag bags/measured_healthy \
 		--out $(OUT)/main_job_measured --rate 10
+	$(BIN)/ridepsd view --bag $(OUT)/main_job_measured/outputs --bag bags/measured_healthy --screenshot $(OUT)/main_job_measured/view.png
 	$(BIN)/ridepsd bag analyze bags/measured_damper --out $(OUT)/damper
+	$(BIN)/ridepsd view --bag $(OUT)/damper --bag bags/measured_damper --screenshot $(OUT)/damper.view.png
 	$(BIN)/ridepsd predict --model moving --speed-kmh 100 --track-class 6 \
 		--json $(OUT)/moving_100kmh_fra6.json --plot $(OUT)/moving_100kmh_fra6.png
 	$(BIN)/ridepsd compare --speed-kmh 100 --track-class 6 --plot $(OUT)/compare_100kmh.png

@@ -15,6 +15,8 @@ ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
 # the README's node command, run here verbatim (it starts the node; the test stops it)
 NODE_COMMAND = ".venv/bin/ridepsd-node --ros-args --params-file ros_pkg/ride_monitor.params.yaml"
+# and the view's (it serves the page; the test loads it, then stops it)
+VIEW_COMMAND = ".venv/bin/ridepsd view"
 
 
 def _blocks(language: str) -> list[str]:
@@ -54,9 +56,9 @@ def test_the_readme_is_at_most_200_lines():
 
 def test_every_readme_command_is_run_by_make_demo_or_by_this_test():
     demo = _demo_commands() | {"make demo", "make test"}
-    not_run = [c for c in _commands() if c not in demo and c != NODE_COMMAND]
+    not_run = [c for c in _commands() if c not in demo | {NODE_COMMAND, VIEW_COMMAND}]
     assert not_run == []
-    assert NODE_COMMAND in _commands()
+    assert NODE_COMMAND in _commands() and VIEW_COMMAND in _commands()
 
 
 def test_the_readme_node_command_starts_the_node_and_stops_cleanly(tmp_path):
@@ -100,3 +102,40 @@ def test_the_readme_python_examples_run(tmp_path, monkeypatch):
     assert len(blocks) == 2
     for block in blocks:
         exec(compile(block, "README.md", "exec"), {})
+
+
+def test_the_readme_view_command_serves_the_page_and_stops_cleanly(tmp_path):
+    pytest.importorskip("aiohttp")
+    pytest.importorskip("rclpy")
+    import urllib.request
+
+    env = dict(
+        os.environ,
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",  # its own process: its own domain
+        ROS_DOMAIN_ID=str(os.getpid() % 90 + 3),
+        ROS_LOG_DIR=str(tmp_path / "log"),
+        PYTHONUNBUFFERED="1",
+    )
+    executable, *args = VIEW_COMMAND.split()
+    log = tmp_path / "view.out"
+    with log.open("w") as sink:
+        view = subprocess.Popen(
+            [str(Path(sys.executable).parent / Path(executable).name), *args],
+            cwd=ROOT,
+            env=env,
+            stdout=sink,
+            stderr=subprocess.STDOUT,
+        )
+    try:
+        deadline = time.monotonic() + 120  # a deadline, generous for a busy machine
+        while time.monotonic() < deadline and "serving" not in log.read_text():
+            time.sleep(0.1)
+        assert "serving http://127.0.0.1:8765/" in log.read_text(), log.read_text()
+        with urllib.request.urlopen("http://127.0.0.1:8765/", timeout=30) as page:
+            assert page.status == 200 and b"ridepsd ride monitor" in page.read()
+        view.send_signal(signal.SIGTERM)
+        view.wait(timeout=60)
+    finally:
+        if view.poll() is None:
+            view.kill()
+    assert view.returncode == 0 and "Traceback" not in log.read_text()

@@ -97,6 +97,44 @@ def test_memory_stays_bounded_however_long_it_runs():
     assert len(state.snapshot()["updates"]) == HISTORY
 
 
+def _std(value):
+    return SimpleNamespace(
+        layout=SimpleNamespace(dim=[SimpleNamespace(label="std: a")]), data=[value]
+    )
+
+
+def _psd(value):
+    label = SimpleNamespace(label="a psd [N^2/Hz] at t=0")
+    return SimpleNamespace(layout=SimpleNamespace(dim=[label]), data=[value, value])
+
+
+def test_a_live_page_gets_what_changed_since_its_last_message():
+    state = ViewState()
+    state.take("/ride_monitor/std", _std(1.0), 0.0)
+    state.take("/ride_monitor/psd/a", _psd(1.0), 0.0)
+    full, cursor = state.delta(None, now_s=0.0)
+    assert full["full"] and len(full["updates"]) == 1 and full["psd"]["a"] == [1.0, 1.0]
+    state.take("/ride_monitor/std", _std(2.0), 0.1)
+    state.take("/ride_monitor/psd/a", _psd(2.0), 0.1)
+    delta, cursor = state.delta(cursor, now_s=0.1)
+    # only the new update; the spectra wait (at most one per second: they are the bulk)
+    assert not delta["full"] and [u["std:a"] for u in delta["updates"]] == [2.0]
+    assert "psd" not in delta
+    delta, cursor = state.delta(cursor, now_s=1.2)
+    assert delta["updates"] == [] and delta["psd"]["a"] == [2.0, 2.0]
+    delta, _ = state.delta(cursor, now_s=2.5)
+    assert "psd" not in delta  # unchanged spectra are not sent again
+
+
+def test_a_page_far_behind_gets_what_is_kept_not_more():
+    state = ViewState(history=10)
+    _, cursor = state.delta(None, now_s=0.0)
+    for k in range(50):
+        state.take("/ride_monitor/std", _std(float(k)), float(k))
+    delta, _ = state.delta(cursor, now_s=1.0)
+    assert [u["std:a"] for u in delta["updates"]] == [float(k) for k in range(40, 50)]
+
+
 def test_non_finite_values_reach_the_page_as_null():
     state = ViewState()
     psd = SimpleNamespace(
@@ -510,3 +548,22 @@ def test_the_live_page_shows_what_the_node_publishes_and_survives_its_restart(li
         after = live.last["/ride_monitor/track_roughness"].data
         assert _shown(driver, "#roughness-now [data-key=a_v]") == after[4]
         assert driver.find_element("id", "link").text == "live"
+
+
+def test_the_foxglove_layout_names_only_topics_the_node_publishes():
+    from ridepsd.model.channels import PREDICTED_CHANNELS
+    from ridepsd_ros.topics import measured_output_topics, output_topics
+
+    layout = json.loads((BAGS.parent / "ros_pkg" / "foxglove" / "ride_monitor.json").read_text())
+    published = {
+        *output_topics(PREDICTED_CHANNELS),
+        *measured_output_topics(("body_acc", "bogie1_acc", "wheel1_acc")),
+        "/speed",
+        "/track_class",
+        "/diagnostics",
+    }
+    named = set()
+    for config in layout["configById"].values():
+        named |= {p["value"].split(".")[0] for p in config.get("paths", [])}
+        named |= {config[k] for k in ("topicPath", "topicToRender") if k in config}
+    assert named and named <= published, named - published
