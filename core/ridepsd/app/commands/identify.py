@@ -20,7 +20,12 @@ import dataclasses
 from importlib.metadata import entry_points
 from pathlib import Path
 
-__all__ = ["add_arguments", "main", "parse_references"]
+from ridepsd.app import arguments as opts
+from ridepsd.model.params import monitor_parameters
+
+__all__ = ["HELP", "add_arguments", "main", "parse_references"]
+
+HELP = "the vehicle's parameters from a reference run"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -88,13 +93,12 @@ def _read_sections(path: str, options):
     raise ValueError(f"{path}: neither a record CSV nor a bag this installation can read")
 
 
-def main(args: argparse.Namespace) -> int:
+def main(args) -> int:
     """Run the command; returns the exit code (errors raise ValueError)."""
-    from ridepsd.app.estimate import _gains, _noise, _params
     from ridepsd.estimation.identify import IDENTIFICATION_SECTIONS, identify_vehicle
     from ridepsd.estimation.roughness import EstimatorOptions
 
-    params = _params(args.params)
+    params = opts.parameters(args.params, monitor_parameters)
     sections_options = IDENTIFICATION_SECTIONS
     if args.section_length_m is not None:
         if not args.section_length_m > 0:
@@ -104,7 +108,9 @@ def main(args: argparse.Namespace) -> int:
         )
     sections, noise_found = _read_sections(args.record, sections_options)
     # the file's own noise floors (a bag's sensor settings) unless given
-    noise = _noise(args.noise) if args.noise is not None else {**_noise(None), **noise_found}
+    noise = (
+        opts.noise(args.noise) if args.noise is not None else {**opts.noise(None), **noise_found}
+    )
     estimator = EstimatorOptions(spectrum=args.spectrum, noise_psd=noise)
     thetas = parse_references(args.reference, len(sections), estimator.track.roughness)
     print(
@@ -113,7 +119,7 @@ def main(args: argparse.Namespace) -> int:
         f"{sum(t is not None for t in thetas)} of known roughness"
     )
     found = identify_vehicle(
-        sections, _gains(args.model, params), params, thetas=thetas, estimator=estimator
+        sections, opts.gains(args.model, params), params, thetas=thetas, estimator=estimator
     )
     written = found.write(args.out)
     print("\n".join(found.lines()))
