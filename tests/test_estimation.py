@@ -217,10 +217,21 @@ def test_most_probable_class_is_right_away_from_class_boundaries(bogie_and_axle_
     assert np.mean(right) >= 0.95
 
 
-def test_class_probabilities_sum_to_one(bogie_and_axle_box):
-    estimate, _ = bogie_and_axle_box
-    totals = [sum(s.roughness.class_probabilities.values()) for s in estimate.sections]
-    np.testing.assert_allclose(totals, 1.0, atol=1e-9)
+def test_the_most_probable_class_is_right_as_often_as_its_probability_says(bogie_and_axle_box):
+    # calibration against the truth: over 400 sections, the mean probability given to the
+    # most probable class is the fraction of sections where it is the true class (the
+    # binomial spread of 400 sections is 0.025 at worst: 3 of them allowed)
+    estimate, truth = bogie_and_axle_box
+    sections = estimate.sections
+    said = np.mean([max(s.roughness.class_probabilities.values()) for s in sections])
+    right = np.mean(
+        [
+            s.roughness.most_probable_class == int(truth.true_class[s.section.index])
+            for s in sections
+        ]
+    )
+    assert len(sections) == 400
+    assert abs(said - right) <= 3 * 0.025
 
 
 # --- the vehicle -------------------------------------------------------------------------

@@ -111,7 +111,17 @@ def test_quasi_static_kernel_holds_the_fourier_coefficients_of_the_static_recept
     for delta in (0, 1, 2, -1):
         # kernel(n', n) multiplies exp(i (n' - n) Omega t) = exp(i 2 pi delta zeta)
         assert kernel[0, 3 + delta, 0, 3] == pytest.approx(coefficients[delta % 64], abs=1e-13)
-    assert abs(coefficients[0].real - 7.59e-9) < 0.05e-9  # the mean is the sleeper value
+    # the bay mean against a beam on a continuous (Winkler) foundation of the same stiffness
+    # per metre, in closed form: the discrete supports make them differ by 0.6 %
+    t = params.track
+    seat = 1 / (
+        1 / t.railpad_stiffness_n_per_m
+        + 1 / t.ballast_stiffness_n_per_m
+        + 1 / t.subgrade_stiffness_n_per_m
+    )
+    foundation = seat / t.sleeper_spacing_m
+    beta = (foundation / (4 * t.rail_bending_stiffness_nm2)) ** 0.25
+    assert coefficients[0].real == pytest.approx(beta / (2 * foundation), rel=0.01)
 
 
 def test_period_matrix_solver_converges_to_the_harmonic_one_at_second_order(params):

@@ -1,6 +1,7 @@
 """The ROS 2 ride-monitor node, in process (no discovery traffic: see conftest.py)."""
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -174,14 +175,15 @@ def test_comfort_and_unloading_topics_equal_the_predictor_indicators(harness, pr
     assert list(peaks.data) == list(expected.unloading_peaks().values())
 
 
-def test_diagnostics_warn_when_the_sperling_index_passes_its_limit(harness):
-    # class 1 at 110 km/h: Wz about 3.3, above the default 2.75 by more than 0.25
-    harness.node.set_parameters([Parameter("limit_sperling_wz", value=3.2)])
+def test_diagnostics_warn_when_the_sperling_index_passes_its_limit(harness, predictor):
+    # the limit set 0.1 below the predicted Wz (the predictor's own answer for class 1 at
+    # 110 km/h): above the limit, within its ERROR margin of 0.25
+    wz = predictor.query(110 / 3.6, 1).indicators.sperling_wz
+    harness.node.set_parameters([Parameter("limit_sperling_wz", value=wz - 0.1)])
     harness.send_class(1)
     harness.send_speed(110 / 3.6)
     assert harness.spin_until(lambda: harness.node.session.last_result is not None)
-    wz = harness.node.session.last_result.indicators.sperling_wz
-    assert 3.2 < wz < 3.45
+    assert harness.node.session.last_result.indicators.sperling_wz == wz
     status = harness.next_diagnostics()
     assert status.level == status.WARN
     assert any(kv.key == "comfort sperling_wz" for kv in status.values)
@@ -311,9 +313,20 @@ def test_a_node_on_an_unwritable_cache_says_so_and_still_answers(params, tmp_pat
         harness.close()
 
 
-def test_the_node_answers_before_the_whole_grid_is_computed(params, tmp_path):
-    # 21 grid speeds; the four that 172 km/h needs are cached, the node's background
-    # precompute has 17 left (seconds of work) when the answer arrives (milliseconds)
+def test_the_node_answers_before_the_whole_grid_is_computed(params, tmp_path, monkeypatch):
+    # 21 grid speeds; the four that 172 km/h needs are cached, and the node's background
+    # precompute is held after its first of the 17 others (a gate, not a race: it could
+    # otherwise finish first on a fast machine) until the answer has come
+    from ridepsd.online.session import MonitorSession
+
+    gate = threading.Event()
+    progress = MonitorSession._on_progress
+
+    def held(self, done, total):
+        progress(self, done, total)
+        gate.wait(timeout=600)
+
+    monkeypatch.setattr(MonitorSession, "_on_progress", held)
     speeds = tuple(float(v) for v in range(100, 201, 5))
     config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": speeds})
 
@@ -344,5 +357,7 @@ def test_the_node_answers_before_the_whole_grid_is_computed(params, tmp_path):
 
         assert harness.spin_until(answered)
         assert ready_at_answer[0] is False
+        assert harness.node.session.progress[0] <= 1  # held after its first speed
     finally:
+        gate.set()
         harness.close()

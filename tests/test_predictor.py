@@ -86,7 +86,37 @@ def test_mid_grid_speeds_are_within_1_percent_of_the_exact_computation(params, f
             ), (name, key)
 
 
-def test_a_grid_speed_gives_the_exact_result(params, fresh):
+def test_a_grid_speed_gives_the_solver_s_own_result(params, fresh):
+    # the solver's public path (float64, its own frequency grid, no cache, no
+    # interpolation) against the predictor at a grid speed: float32 storage moves a std by
+    # 6e-8; the quadrature grids differ (the predictor's wavenumber points): 0.8 % for
+    # the rail under the wheel (docs/interpolation_error.md), far less for the others
+    from ridepsd.grids import frequency_grid
+    from ridepsd.model.spectra import spectrum_by_name
+    from ridepsd.solvers.moving import predict_moving
+
+    speed, spectrum = 100 / 3.6, spectrum_by_name("fra4")
+    grid = frequency_grid(
+        CONFIG.f_min_hz,
+        CONFIG.f_max_hz,
+        4 * CONFIG.n_log,
+        speed_mps=speed,
+        sleeper_spacing_m=params.track.sleeper_spacing_m,
+        discontinuities_hz=spectrum.switch_frequencies_hz(speed),
+    )
+    solver = predict_moving(params, speed, spectrum, grid, options=CONFIG.moving_options)
+    ours = fresh.query(speed, 4)
+    for name in ours.channels:
+        tolerance = 0.01 if name.startswith("rail") else 0.002
+        assert ours.std(name) == pytest.approx(solver.std(name), rel=tolerance), name
+        assert ours.channels[name].period_std.mean == pytest.approx(
+            solver.channels[name].period_std.mean, rel=tolerance
+        ), name
+
+
+def test_a_grid_speed_gives_the_exact_reference_of_the_interpolation_study(params, fresh):
+    # exact_result (scripts/interpolation_error.py's reference) at a grid speed is the
+    # grid speed's own data: the study measures interpolation only
     exact = exact_result(params, CONFIG, 100 / 3.6, 4)
     _same(fresh.query(100 / 3.6, 4), exact)
 

@@ -84,6 +84,19 @@ def test_wheel_load_statistics_scale_with_the_static_load():
     f = np.concatenate([np.linspace(0.5, 20.0, 2001), np.linspace(20.0, 40.0, 2001)[1:]])
     psd = 1.0e5 * _sdof_psd(f)
     stats = safety.wheel_load_statistics(f, psd, 50_000.0, 60.0, limit_ratio=0.6, band_hz=(0.5, 20))
+    heavier = safety.wheel_load_statistics(
+        f, psd, 100_000.0, 60.0, limit_ratio=0.6, band_hz=(0.5, 20)
+    )
+    # the same force on twice the load: the force statistics are the force's, the ratios
+    # halve, and the limit (a ratio) is twice as many newtons away: exceeded as a limit of
+    # 1.2 on the first load
+    assert heavier.std_n == stats.std_n and heavier.expected_peak_n == stats.expected_peak_n
+    assert heavier.ratio_rms == pytest.approx(stats.ratio_rms / 2)
+    assert heavier.ratio_expected_peak == pytest.approx(stats.ratio_expected_peak / 2)
+    doubled_limit = safety.wheel_load_statistics(
+        f, psd, 50_000.0, 60.0, limit_ratio=1.2, band_hz=(0.5, 20)
+    )
+    assert heavier.limit_time_fraction == pytest.approx(doubled_limit.limit_time_fraction)
     assert stats.ratio_rms == pytest.approx(stats.std_n / 50_000.0)
     assert stats.ratio_expected_peak == pytest.approx(stats.expected_peak_n / 50_000.0)
     inside = f <= 20

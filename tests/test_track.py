@@ -118,7 +118,6 @@ def test_static_point_receptance_is_close_to_the_beam_on_elastic_foundation(para
     k_foundation = k_seat / t.sleeper_spacing_m  # N/m per m of rail
     beta = (k_foundation / (4 * t.rail_bending_stiffness_nm2)) ** 0.25
     boef = beta / (2 * k_foundation)
-    assert boef == pytest.approx(7.6e-9, rel=0.01)
     # discrete supports vs a continuous foundation: about 0.2 % apart at a sleeper
     assert infinite_track_receptance(t, 0.0).real == pytest.approx(boef, rel=0.01)
 

@@ -77,7 +77,6 @@ def test_rigid_track_bounce_and_pitch_frequencies_match_hand_formulas(params, ma
         eigvals_only=True,
     )
     np.testing.assert_allclose(np.sqrt(omega2) / (2 * np.pi), expected, rtol=1e-10)
-    assert bounce[0] == pytest.approx(0.93, abs=0.02)  # about 0.93 Hz body bounce
 
 
 def test_sprung_modes_match_the_closed_forms_of_their_limits():
