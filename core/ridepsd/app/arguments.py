@@ -77,7 +77,10 @@ def noise(text: str | None) -> dict:
         name, _, value = item.partition("=")
         if name not in MEASURABLE_CHANNELS:
             raise ValueError(f"--noise: unknown channel {name!r}; allowed: {MEASURABLE_CHANNELS}")
-        out[name] = float(value)
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ValueError(f"--noise {item!r}: {value!r} is not a number") from None
     return out
 
 

@@ -369,6 +369,8 @@ def load_parameters(path: str | Path) -> ModelParameters:
             document = tomllib.load(handle)
     except FileNotFoundError:
         raise ParameterError(f"parameter file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ParameterError(f"parameter file {str(path)!r} is a folder, not a file") from None
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {error}") from None
     try:

@@ -56,7 +56,14 @@ def _parameter_key(params, model: str) -> str:
 def _load_calibration(path, params, model: str) -> Calibration:
     from ridepsd.estimation.roughness import Calibration
 
-    document = json.loads(Path(path).read_text())
+    try:
+        document = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"--calibration {path}: no such file") from None
+    except (IsADirectoryError, json.JSONDecodeError, UnicodeDecodeError):
+        raise ValueError(f"--calibration {path}: not a calibration.json") from None
+    if not isinstance(document, dict) or "gains" not in document:
+        raise ValueError(f"--calibration {path}: not a calibration.json (no gains)")
     if document.get("parameter_key") != _parameter_key(params, model):
         raise ValueError(f"{path} was fitted for another parameter set or model; calibrate again")
     return Calibration(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 from ridepsd.app import arguments as opts
@@ -23,6 +24,17 @@ HELP = "a seeded ground-truth measured record"
 # through classes 6..2 and values between them (A_v multiples of fra4's 0.5376)
 DEFAULT_ROUTE_SPEEDS_KMH = (80.0, 120.0, 160.0, 200.0)
 DEFAULT_ROUTE_THETAS = (0.4, 0.7, 1.0, 1.5, 1.9)
+
+
+def _numbers(text: str, option: str) -> list[float]:
+    """Comma-separated numbers > 0, or ValueError naming the option."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"{option} {text!r}: comma-separated numbers expected") from None
+    if not all(math.isfinite(v) and v > 0 for v in values):
+        raise ValueError(f"{option} {text!r}: every value must be a finite number > 0")
+    return values
 
 
 def add_arguments(parser) -> None:
@@ -82,8 +94,8 @@ def main(args) -> int:
     unknown = set(channels) - set(MEASURABLE_CHANNELS)
     if unknown:
         raise ValueError(f"--channels: unknown {sorted(unknown)}; allowed: {MEASURABLE_CHANNELS}")
-    speeds = [float(v) / 3.6 for v in args.speeds_kmh.split(",")]
-    thetas = [float(t) for t in args.thetas.split(",")]
+    speeds = [v / 3.6 for v in _numbers(args.speeds_kmh, "--speeds-kmh")]
+    thetas = _numbers(args.thetas, "--thetas")
     if args.sections_per_speed < 1 or not speeds or not thetas:
         raise ValueError("need speeds, thetas and at least one section per speed")
     route, k = [], 0
