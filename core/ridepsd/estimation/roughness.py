@@ -142,9 +142,10 @@ class EstimatorOptions:
         for level in self.levels:
             if not 0 < level < 1:
                 raise ValueError(f"levels {self.levels}: need values in (0, 1)")
-        for rate in (self.band_false_alarm, self.fault_false_alarm):
+        for name in ("band_false_alarm", "fault_false_alarm"):
+            rate = getattr(self, name)
             if not 0 < rate < 0.5:
-                raise ValueError(f"false-alarm rate {rate!r}: need 0 < rate < 0.5")
+                raise ValueError(f"{name} = {rate!r}: a false-alarm rate needs 0 < rate < 0.5")
         for name, tau in self.discrepancy.items():
             if not (np.isfinite(tau) and tau >= 0):
                 raise ValueError(f"discrepancy of {name} = {tau!r}: need a finite value >= 0")
