@@ -122,7 +122,9 @@ def test_bag_play_and_record_on_the_ros_graph(tmp_path):
             text=True,
         )
         deadline = time.monotonic() + 120  # generous for a busy machine
-        while time.monotonic() < deadline and not (out / "metadata.yaml").exists():
+        # the recorder opens the bag once it has found the topic's publisher (metadata.yaml
+        # comes when the bag is closed)
+        while time.monotonic() < deadline and not any(out.glob("*.mcap")):
             time.sleep(0.2)
             if record.poll() is not None:
                 break

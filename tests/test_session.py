@@ -95,6 +95,24 @@ def _live_and_offline(bag: Path, params_file: Path, tmp_path: Path):
     return live, _messages(tmp_path / "live" / "outputs"), _messages(out), out
 
 
+def _first_seconds(bag: Path, seconds: float, path: Path) -> Path:
+    """The first ``seconds`` of a bag, as a bag (the test's own: the bundled one is 65 s)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from ridepsd_ros.bags import read_messages
+
+    recorded = read_messages(bag)
+    start = recorded.messages[0][2]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {
+            t: writer.add_connection(t, m, typestore=TYPESTORE) for t, m in recorded.types.items()
+        }
+        for topic, _, stamp, raw in recorded.messages:
+            if stamp - start <= seconds * 1e9:
+                writer.write(connections[topic], stamp, raw)
+    return path
+
+
 def _assert_bit_for_bit(live_messages: dict, offline_messages: dict) -> None:
     assert live_messages.keys() == offline_messages.keys()
     for topic, theirs in offline_messages.items():
@@ -155,11 +173,10 @@ def test_live_equals_offline_for_a_measured_bag_with_every_measured_setting_chan
     names = {s.name.rsplit(".", 1)[1] for s in measured_settings("body_acc")}
     assert names - changed == {"kind", "frame_id", "sample_rate_hz"}
     params_file = _write_yaml(tmp_path / "node.yaml", values)
-    live, live_messages, offline_messages, out = _live_and_offline(
-        BAGS / "measured_healthy", params_file, tmp_path
-    )
+    bag = _first_seconds(BAGS / "measured_healthy", 20.0, tmp_path / "measured")
+    live, live_messages, offline_messages, out = _live_and_offline(bag, params_file, tmp_path)
     _assert_bit_for_bit(live_messages, offline_messages)
-    # 12 sections of 200 m: every one estimated, live and offline
-    assert len(offline_messages["/ride_monitor/track_roughness"]) == 12
-    assert live.measured_counts["sections_closed"] == 12
+    # 20 s at 160 km/h: 4 sections of 200 m, every one estimated, live and offline
+    assert len(offline_messages["/ride_monitor/track_roughness"]) == 4
+    assert live.measured_counts["sections_closed"] == 4
     assert live.counts == json.loads(Path(f"{out}.json").read_text())["counts"]

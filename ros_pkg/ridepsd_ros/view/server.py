@@ -89,6 +89,18 @@ def make_app(
             return web.Response(status=400, text="400: t must be a number (s)\n")
         return web.json_response({**snapshot(time_s), "bag": bag}, dumps=_dumps)
 
+    app = web.Application(middlewares=[guard])
+    app.router.add_get("/", index)
+    app.router.add_get("/api/state", state)
+    app.router.add_get("/ws", _websocket(snapshot, live, bag))
+    app.router.add_static("/static/", STATIC, follow_symlinks=False)
+    return app
+
+
+def _websocket(snapshot, live, bag):
+    """The WebSocket handler: one full snapshot of a recorded run, or a live state's
+    changes every PUSH_S at most, latest only."""
+
     async def websocket(request):
         ws = web.WebSocketResponse(heartbeat=10.0)
         await ws.prepare(request)
@@ -113,12 +125,7 @@ def make_app(
             await ws.close()
         return ws
 
-    app = web.Application(middlewares=[guard])
-    app.router.add_get("/", index)
-    app.router.add_get("/api/state", state)
-    app.router.add_get("/ws", websocket)
-    app.router.add_static("/static/", STATIC, follow_symlinks=False)
-    return app
+    return websocket
 
 
 async def _drain(ws: web.WebSocketResponse) -> None:

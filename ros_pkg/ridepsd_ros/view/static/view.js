@@ -11,6 +11,7 @@ let chosenChannel = null;
 
 function fmt(v, digits = 4) {
   if (v === null || v === undefined || Number.isNaN(v)) return "–";
+  if (digits === 0) return String(v);
   return Number(v).toPrecision(digits);
 }
 
@@ -164,7 +165,7 @@ function drawRoughness(s) {
     return;
   }
   const last = s.sections[s.sections.length - 1];
-  readout(now, "section", "section", last.section, 6);
+  readout(now, "section", "section", last.section, 0);
   readout(now, "a_v", "A_v", last.a_v, 4, "cm² rad/m");
   readout(now, "low", "95 % low", last.low);
   readout(now, "high", "95 % high", last.high);
