@@ -24,6 +24,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- the live view (ridepsd view): its web server; screenshots drive a chromium -->
   <exec_depend>python3-aiohttp</exec_depend>
+  <exec_depend>python3-orjson</exec_depend>
   <!-- rosbags, mcap and mcap-ros2-support have no rosdep keys: pip, pinned in
        pyproject.toml's "ros" extra and constraints.txt -->
 

@@ -12,8 +12,8 @@ profiled out (its own best theta; :class:`SectionEvidence`). Over a window of se
   points);
 - **error**: the likelihood counts the channels' shared randomness several times (one
   irregularity drives them all), so its curvature H is corrected by the sandwich ratio
-  J / H at the reference (J the score's variance with the bands' covariance, as in
-  identification): var x_e = (J / H) / h(x_e), h the profile's curvature there; plus
+  J / H at the window's estimate (J the score's variance with the bands' covariance, as
+  in identification): var x_e = (J / H)(x_e) / h(x_e), h the profile's curvature there; plus
   the reference's own error (its identified standard error; the prior's when it was not
   identified);
 - **test**: a change counts when |x_e| exceeds ``min_change`` (default ln 1.1: smaller
@@ -65,8 +65,8 @@ class SectionEvidence:
         Negative log-likelihood at each grid factor, the section's roughness profiled.
     thetas : ndarray (n_elements, n_grid)
         That roughness scale at each grid factor.
-    information, score_variance : ndarray (n_elements,)
-        H and J of the profiled score at the reference.
+    information, score_variance : ndarray (n_elements, n_grid)
+        H and J of the profiled score at each grid factor.
     model : SectionModel
         The section's bands as functions of the factors (for the roughness under a fault).
     """
@@ -199,24 +199,14 @@ class VehicleReference:
         a, c = model.parts_many(sets)  # (n_e n_g, bands): scaled part at theta 1, fixed
         a, c = a.reshape(n_e, n_g, -1), c.reshape(n_e, n_g, -1)
         theta, profile = _profile(measured, dof, a, c)
-        # the profiled score at the reference and its variance
-        w = 0.5 * dof
+        sizes = [ch.measured.size for ch in model.channels.values()]
         t0 = theta[0, _ZERO]
         mu0 = t0 * a[0, _ZERO] + c[0, _ZERO]
-        d_theta = t0 * a[0, _ZERO] / mu0
-        h = np.empty(n_e)
-        j = np.empty(n_e)
-        sizes = [ch.measured.size for ch in model.channels.values()]
         mu_dict = dict(zip(model.channels, np.split(mu0, np.cumsum(sizes)[:-1]), strict=True))
-        sigma = section_covariance(model, t0, mu_dict)
-        for i in range(n_e):
-            up = np.log(t0 * a[i, _ZERO + 1] + c[i, _ZERO + 1])
-            down = np.log(t0 * a[i, _ZERO - 1] + c[i, _ZERO - 1])
-            d = (up - down) / (GRID[_ZERO + 1] - GRID[_ZERO - 1])
-            d = d - d_theta * np.sum(w * d_theta * d) / np.sum(w * d_theta**2)
-            h[i] = np.sum(w * d**2)
-            g = w / mu0 * d
-            j[i] = g @ sigma @ g
+        # the bands' relative covariance: a band's spread scales with its mean
+        relative = section_covariance(model, t0, mu_dict) / np.outer(mu0, mu0)
+        h, j = _sandwich(0.5 * dof, theta, a, c, relative)
+        return SectionEvidence(profile, theta, h, j, model)
         return SectionEvidence(profile, theta, h, j, model)
 
     def diagnose(self, window: list, false_alarm: float) -> FaultDiagnosis | None:
@@ -233,9 +223,10 @@ class VehicleReference:
         rows = []
         for i, key in enumerate(self.elements):
             x, curvature = _minimum(total[i])
-            variance = ratio[i] / curvature if curvature > 0 else np.inf
+            r = float(np.interp(x, GRID, ratio[i]))  # at the window's estimate
+            variance = r / curvature if curvature > 0 else np.inf
             se = float(np.sqrt(variance + self.se_log.get(key, 0.0) ** 2))
-            gain = (total[i, _ZERO] - _value_at(total[i], x)) / max(ratio[i], 1e-12)
+            gain = (total[i, _ZERO] - _value_at(total[i], x)) / max(r, 1e-12)
             if np.sqrt(variance) < self.max_se:
                 diagnosable.append(key)
             rows.append((key, x, se, gain))
@@ -288,6 +279,27 @@ def _profile(measured, dof, a, c, iterations: int = 30):
     theta = np.exp(phi)
     mu = theta[..., None] * a + c
     return theta, np.sum(w * (np.log(mu) + measured / mu), axis=-1)
+
+
+def _sandwich(w, theta, a, c, relative):
+    """H and J (each (n_e, n_g)) of the score in ln factor with the roughness profiled,
+    at every grid factor: ln mu differenced along the grid at that point's theta, the
+    theta direction projected out; J = s' R s with s = w d, R the bands' relative
+    covariance (the covariance scales as mu_i mu_j when the factor moves)."""
+    n_g = GRID.size
+    up, down = np.minimum(np.arange(n_g) + 1, n_g - 1), np.maximum(np.arange(n_g) - 1, 0)
+    th = theta[..., None]
+    mu = th * a + c
+    d = (np.log(th * a[:, up] + c[:, up]) - np.log(th * a[:, down] + c[:, down])) / (
+        GRID[up] - GRID[down]
+    )[None, :, None]
+    d_theta = th * a / mu
+    d = (
+        d
+        - d_theta * (np.sum(w * d_theta * d, axis=-1) / np.sum(w * d_theta**2, axis=-1))[..., None]
+    )
+    s = w * d
+    return np.sum(w * d**2, axis=-1), np.einsum("ekb,bc,ekc->ek", s, relative, s)
 
 
 def _minimum(values: np.ndarray) -> tuple[float, float]:
