@@ -42,7 +42,8 @@ class LiveSource:
         self.node.create_timer(DISCOVERY_S, self.discover)
         self.thread = threading.Thread(target=self._spin, name="ridepsd-view-ros", daemon=True)
 
-    def _subscribe(self, topic: str, msgtype: str) -> None:
+    def _subscribe(self, topic: str, msgtype: str, *, qos_events: bool = True) -> None:
+        from rclpy.event_handler import SubscriptionEventCallbacks
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
         from ..replay import message_class
@@ -54,7 +55,11 @@ class LiveSource:
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
         self.node.create_subscription(
-            message_class(msgtype), topic, lambda m, t=topic: self._take(t, m), qos
+            message_class(msgtype),
+            topic,
+            lambda m, t=topic: self._take(t, m),
+            qos,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=qos_events),
         )
         self._subscribed.add(topic)
 
@@ -68,7 +73,9 @@ class LiveSource:
             # the per-channel std scalars repeat ~/std: not taken (a third of the messages)
             wanted = topic.startswith(base) and not topic.startswith(base + "std/")
             if wanted and topic not in self._subscribed and types[0] in _TYPES:
-                self._subscribe(topic, types[0])
+                # the node's outputs, found by their type: no QoS/type event handlers
+                # (two per subscription, every one walked by each executor wait)
+                self._subscribe(topic, types[0], qos_events=False)
 
     def _spin(self) -> None:
         while not self._stop.is_set() and self.context.ok():
