@@ -16,7 +16,7 @@ __all__ = ["output_message", "status_message", "table_message"]
 
 def _doubles(values: np.ndarray) -> array.array:
     """The values as the array.array rclpy stores a float64[] field in: taken as it is,
-    where a list is checked element by element (58 against 4 us for 1800 values)."""
+    where a list is checked element by element (docs/performance.md)."""
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 

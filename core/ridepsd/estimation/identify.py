@@ -15,7 +15,7 @@ scale per section, the parameters change the spectra's shape and the channels' r
 every band of every channel, plus a weak normal prior on x (standard deviation
 ``prior_sd_log``: a vehicle within a factor of ~1.6 of its drawing) that keeps the
 directions the data do not see at the base; x bounded to ``factor_bounds``. Fisher
-scoring, derivatives in x by central differences (a parameter set costs ~8 ms).
+scoring, derivatives in x by central differences.
 
 **Covariance.** The channels are driven by one irregularity, so their periodograms are
 not independent and the likelihood above counts the same randomness several times

@@ -26,7 +26,7 @@ only) and independent of the speed; the wheelbase and bogie-centre fringes sit i
 with w_b the band's window weights on the Welch fine grid and Q interpolated (linear in
 log f) from a log grid of :data:`GRID_POINTS` frequencies. The coefficients of Q in every
 band are fixed per section (:class:`SectionModel`); a parameter set costs one 10 x 10
-and one 4 x 4 solve per grid frequency (about 6 ms) and a contraction per band.
+and one 4 x 4 solve per grid frequency and a contraction per band.
 """
 
 from __future__ import annotations

@@ -43,10 +43,9 @@ def single_blas_thread():
     inside the ``with`` block only).
 
     For processes whose products are small or that already run one per core: a
-    precompute worker (2 workers on 2 cores, each with OpenBLAS's 2 threads, spent 13
-    core-seconds on a grid speed that takes 3.6 alone) and the node (its queries are
-    matrix-vector products; after each product OpenBLAS's helper thread spins for about
-    0.1 s: 0.7 core-seconds per 9 new variance pieces in ``scripts/bench_node.py``).
+    precompute worker (two workers with OpenBLAS's helper threads each spend several
+    times a grid speed's CPU) and the node (its queries are matrix-vector products,
+    after each of which OpenBLAS's helper thread spins; figures in docs/performance.md).
     Set at run time with ``threadpoolctl``, which finds the BLAS library numpy loaded;
     an environment variable cannot once numpy is imported (a forked worker inherits
     the parent's BLAS). The node, its offline analysis and the fleet's workers all run

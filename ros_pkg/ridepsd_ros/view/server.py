@@ -136,9 +136,9 @@ async def _drain(ws: web.WebSocketResponse) -> None:
 
 
 def _dumps(value) -> str:
-    """JSON text (orjson: the spectra, ~14 000 floats a second, cost the standard
-    library's encoder about 12 ms, orjson 0.4 ms); anything non-finite or unknown as
-    null."""
+    """JSON text (orjson: the spectra's floats took a quarter of the view's CPU in
+    the standard library's encoder; docs/performance.md); anything non-finite or
+    unknown as null."""
     return orjson.dumps(value, default=_none, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
