@@ -19,9 +19,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from test_bad_input import CASES, _argv, _files  # noqa: E402  (the test's own table)
-
 from ridepsd.app.cli import main as ridepsd  # noqa: E402
+from test_bad_input import CASES, _argv, _files  # noqa: E402  (the test's own table)
 
 
 def run(case: str, files: dict) -> tuple[int, str]:
