@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ridepsd.model.params import monitor_parameters
+from ridepsd.model.spectra import FRA_CLASSES
 from ridepsd.online.predictor import DEFAULT_SPEEDS, Predictor, PredictorConfig, speed_grid_kmh
 from ridepsd.progress import ProgressBar
 
@@ -54,8 +55,8 @@ def main():
     rng = np.random.default_rng(0)
     low, high = warm.speeds_mps[0], warm.speeds_mps[-1]
     speeds = rng.uniform(low, high, args.queries)
-    classes = rng.integers(1, 7, args.queries)
-    for c in range(1, 7):  # first use of a spectrum at a speed builds its variance pieces
+    classes = rng.integers(FRA_CLASSES[0], FRA_CLASSES[-1] + 1, args.queries)
+    for c in FRA_CLASSES:  # first use of a spectrum at a speed builds its variance pieces
         for v in warm.speeds_mps:
             warm.query(float(v), c)
     times = []

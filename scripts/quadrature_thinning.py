@@ -27,10 +27,11 @@ import numpy as np
 
 from ridepsd import PredictorConfig, monitor_parameters, spectrum_by_name
 from ridepsd.grids import P2_BAND_HZ, P2_BAND_STEP_HZ, WAVENUMBER_GRID_FROM_HZ, band_weights
+from ridepsd.model.spectra import FRA_CLASSES
 from ridepsd.online.cache import ResponseCache, default_cache_dir
 from ridepsd.online.predictor import _key
 
-SPECTRA = [f"fra{k}" for k in range(1, 7)] + ["fra1_only", "fra6_only"]
+SPECTRA = [f"fra{k}" for k in FRA_CLASSES] + ["fra1_only", "fra6_only"]
 PASSING_OFFSETS = np.array([-0.02, -0.01, -0.004, 0.004, 0.01, 0.02])
 
 

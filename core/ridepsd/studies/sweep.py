@@ -11,6 +11,7 @@ import numpy as np
 
 from ridepsd.indicators.limits import UNLOADING_RATIO
 from ridepsd.model.channels import channel
+from ridepsd.model.spectra import FRA_CLASSES
 from ridepsd.online.predictor import Predictor
 from ridepsd.results import pyplot
 
@@ -19,7 +20,7 @@ __all__ = ["comfort_figure", "comfort_sweep", "sweep_figures"]
 FIG7_SPEEDS_KMH = (80.0, 160.0, 250.0)
 FIG9_SPEED_KMH = 200.0
 FIG9_CLASSES = (4, 5, 6)
-COMFORT_CLASSES = (1, 2, 3, 4, 5, 6)
+COMFORT_CLASSES = FRA_CLASSES
 
 
 def _psd_panels(plt, path, title, curves, names):
