@@ -415,6 +415,44 @@ def test_online_observation_names_the_element_and_the_node_publishes_it(car, lea
     assert row["factor"] == pytest.approx(last.diagnosis.factor)
 
 
+def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, learned):
+    # J at a grid factor far from the reference (primary damping x 0.55) against J
+    # computed there from scratch: the bands' covariance rebuilt at that factor's band
+    # means and roughness (identify.section_covariance), the score differenced along the
+    # grid at that roughness. The evidence carries the reference's relative covariance
+    # instead; a band's relative spread depends on the roughness only through the mix
+    # of its long- and short-wave parts (here the profiled roughness moves by 20 %, the
+    # two J by 0.03 %): 1 %.
+    from ridepsd.estimation.diagnosis import GRID
+    from ridepsd.estimation.identify import section_covariance
+
+    gains, params, options = learned
+    spectra, _ = _measure(apply_factors(car, {"primary_damping": 0.5}), _route(1, (90.0,)), 51)
+    evidence = options.reference.evidence(spectra[0], gains, params, options)
+    i = options.reference.elements.index("primary_damping")
+    k = int(np.argmin(np.abs(GRID - np.log(0.55))))
+    theta = evidence.thetas[i, k]
+    a, c = evidence.model.parts_many(
+        [{"primary_damping": float(np.exp(GRID[j]))} for j in (k - 1, k, k + 1)]
+    )
+    mu = theta * a + c
+    d = (np.log(mu[2]) - np.log(mu[0])) / (GRID[k + 1] - GRID[k - 1])
+    d_theta = theta * a[1] / mu[1]
+    dof = np.concatenate([ch.dof for ch in evidence.model.channels.values()])
+    w = 0.5 * dof
+    d = d - d_theta * np.sum(w * d_theta * d) / np.sum(w * d_theta**2)
+    sizes = np.cumsum([ch.measured.size for ch in evidence.model.channels.values()])[:-1]
+    means = dict(zip(evidence.model.channels, np.split(mu[1], sizes), strict=True))
+    g = w / mu[1] * d
+    direct = g @ section_covariance(evidence.model, theta, means) @ g
+    assert evidence.score_variance[i, k] == pytest.approx(direct, rel=0.01)
+    # and it is not the reference's (18 % apart here): the error is taken where the
+    # window's estimate is
+    assert evidence.score_variance[i, k] != pytest.approx(
+        evidence.score_variance[i, int(np.flatnonzero(GRID == 0.0)[0])], rel=0.05
+    )
+
+
 def test_the_reference_of_an_unidentified_vehicle_is_the_prior():
     reference = VehicleReference.from_table(None)
     assert set(reference.se_log.values()) == {0.25}
