@@ -83,6 +83,7 @@ CASES = [
     ("bag analyze RUN_A --out OUT --params EMPTY_TOML", "empty.toml"),
     ("bag analyze-many MISSING --out OUT", "no bag matches"),
     ("bag generate OUT --bags run_z", "no demo bag"),
+    ("bag record OUT /speed --wait-s 0", "--wait-s: '0' must be a finite number > 0"),
     ("view --bag MISSING", "missing"),
     ("view --host 0.0.0.0", "not the loopback"),
     ("view --token-file MISSING", "missing"),

@@ -94,7 +94,7 @@ def test_the_main_job_entry_point_replays_and_reports(tmp_path, capsys):
     assert (tmp_path / "out" / "std.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_bag_play_and_record_on_the_ros_graph(tmp_path):
+def test_bag_play_and_record_on_the_ros_graph(tmp_path, monkeypatch):
     pytest.importorskip("rclpy")
     env = dict(
         os.environ,
@@ -113,27 +113,49 @@ def test_bag_play_and_record_on_the_ros_graph(tmp_path):
         text=True,
     )
     out = tmp_path / "capture"
+    # a probe on the same graph sees what the player publishes: the recorder is stopped
+    # once /speed messages have gone by after it opened its bag, however slowly they come
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # read by rmw at init
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    probe = rclpy.create_node("speed_probe", context=context)
+    seen = []
+    probe.create_subscription(Float64, "/speed", seen.append, 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
     try:
         record = subprocess.Popen(
-            [*verb, "record", str(out), "/speed"],
+            [*verb, "record", str(out), "/speed", "--wait-s", "120"],
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
         )
-        deadline = time.monotonic() + 120  # generous for a busy machine
-        # the recorder opens the bag once it has found the topic's publisher (metadata.yaml
-        # comes when the bag is closed)
+        # deadlines for what must happen, generous for a busy machine: the recorder
+        # opens its bag once it has found the topic's publisher (metadata.yaml comes when
+        # the bag is closed), then 50 messages go by (awkward_b at 5x: about 1 s)
+        deadline = time.monotonic() + 120
         while time.monotonic() < deadline and not any(out.glob("*.mcap")):
-            time.sleep(0.2)
+            executor.spin_once(timeout_sec=0.2)
             if record.poll() is not None:
                 break
-        time.sleep(3.0)  # a few seconds of /speed at 5x
+        opened = len(seen)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(seen) < opened + 50:
+            executor.spin_once(timeout_sec=0.2)
         record.send_signal(signal.SIGINT)
         printed, errors = record.communicate(timeout=60)
     finally:
         play.send_signal(signal.SIGINT)
         played, _ = play.communicate(timeout=60)
+        executor.shutdown()
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+    assert len(seen) >= opened + 50, "the player's /speed never reached the probe"
     assert record.returncode == 0, errors
     assert play.returncode == 0 and "published" in played
     count = int(printed.split("recorded ")[1].split()[0])
