@@ -207,7 +207,6 @@ class VehicleReference:
         relative = section_covariance(model, t0, mu_dict) / np.outer(mu0, mu0)
         h, j = _sandwich(0.5 * dof, theta, a, c, relative)
         return SectionEvidence(profile, theta, h, j, model)
-        return SectionEvidence(profile, theta, h, j, model)
 
     def diagnose(self, window: list, false_alarm: float) -> FaultDiagnosis | None:
         """The verdict over the sections' evidence ``window`` (oldest first)."""
