@@ -39,7 +39,7 @@ demo: $(STAMP)
 		--truth $(OUT)/measured/truth.json
 	rm -rf $(OUT)/car $(OUT)/reference $(OUT)/degrading $(OUT)/degrading.estimate
 	$(BIN)/ridepsd synthesize --out $(OUT)/reference --vehicle-factors $(CAR) \
-		--speeds-kmh 60,120,200 --sections-per-speed 2 --section-length-m 400 \
+		--speeds-kmh 40,110,200 --sections-per-speed 2 --section-length-m 400 \
 		--thetas 1.2,0.5,2,0.8,1.5,0.6 --seed 3
 	$(BIN)/ridepsd identify $(OUT)/reference/record.csv --out $(OUT)/car \
 		--reference 0:0.64512 --reference 1:0.2688 --reference 2:1.0752 \

@@ -1,6 +1,6 @@
 """Benchmark: vehicle identification, the fault window, and the predictor for a learned car.
 
-- identification of a 2.4 km reference run (60, 120, 200 km/h; three channels; the
+- identification of a 2.4 km reference run (40, 110, 200 km/h; three channels; the
   roughness known), CPU and wall time, median of ``--runs``;
 - the fault diagnosis in service, one BLAS thread as the node runs it: per 200 m
   section the evidence (each element's profile over its factor grid) and the window's
@@ -48,7 +48,7 @@ def main():
     thetas = (1.2, 0.5, 2.0, 0.8, 1.5, 0.6)
     route = [
         RouteSection(v / 3.6, thetas[2 * i + k])
-        for i, v in enumerate((60, 120, 200))
+        for i, v in enumerate((40, 110, 200))
         for k in range(2)
     ]
     record, truth = synthesize_route(

@@ -1,17 +1,18 @@
 """Vehicle identification on vehicles that are not the model (statistics tier).
 
 Each vehicle draws every vehicle parameter uniformly within +-20 % of the nominal one
-(seeded); a reference run (default 2 km: 60, 120 and 200 km/h, the roughness drawn per
+(seeded); a reference run (default 2.4 km: 40, 110 and 200 km/h, the roughness drawn per
 section) is synthesised through the *moving* model of that vehicle (harmonic solver),
 and identified against the nominal moving model (:func:`ridepsd.estimation.identify.
 identify_vehicle`: fixed-model parameter ratios on the nominal moving gains). Prints
 JSON: per vehicle the true and identified factors with their intervals, the modes'
 errors, the time; and over all vehicles the coverage of the 95 % intervals of what was
 reported identifiable and the share of modes within +-5 % (frequency) / +-10 % (damping
-ratio).
+ratio), and the same among the modes reported identified (interval within the
+tolerance).
 
     python scripts/identification_validation.py --vehicles 10 [--channels body_acc,bogie1_acc]
-        [--unknown-roughness] [--out out/identification_validation.json]
+        [--unknown-roughness] [--bands-per-decade 40] [--out out/identification_validation.json]
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 
 from ridepsd import monitor_parameters
 from ridepsd.errors import IdentificationWarning
-from ridepsd.estimation.identify import IDENTIFICATION_SECTIONS, identify_vehicle
+from ridepsd.estimation.identify import IDENTIFICATION_SECTIONS, IdentifyOptions, identify_vehicle
 from ridepsd.estimation.models import moving_gains
 from ridepsd.estimation.parametric import PARAMETERS, apply_factors
 from ridepsd.estimation.roughness import EstimatorOptions
@@ -35,6 +36,9 @@ from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthe
 from ridepsd.model.vehicle import SPRUNG_MODES, sprung_modes
 
 VEHICLE_KEYS = [p.key for p in PARAMETERS if p.group == "vehicle"]
+# the reference run: 2.4 km, two 400 m sections at each speed; 40 km/h brings the car
+# body's bounce (near 1 Hz) into its bands (from 0.33 Hz with 100 m segments)
+REFERENCE_SPEEDS_KMH = (40, 110, 200)
 
 
 def random_vehicle(seed: int, spread: float = 0.2) -> dict:
@@ -81,6 +85,7 @@ def one_vehicle(seed, channels, args, base, base_gains):
             base,
             thetas=None if args.unknown_roughness else truth.theta,
             estimator=estimator,
+            options=IdentifyOptions(bands_per_decade=args.bands_per_decade),
         )
     cpu = time.process_time() - start
     params = {}
@@ -136,15 +141,20 @@ def summary(rows) -> dict:
     inside += [c["inside"] for r in rows for c in r["combinations"] if c["identifiable"]]
     modes = {}
     for name in SPRUNG_MODES:
-        f = [abs(r["modes"][name]["frequency_error"]) <= 0.05 for r in rows]
-        z = [abs(r["modes"][name]["damping_error"]) <= 0.10 for r in rows]
-        fi = [r["modes"][name]["frequency_inside"] for r in rows]
-        zi = [r["modes"][name]["damping_inside"] for r in rows]
+        m = [r["modes"][name] for r in rows]
+        f = [abs(r["frequency_error"]) <= 0.05 for r in m]
+        z = [abs(r["damping_error"]) <= 0.10 for r in m]
+        f_id = [ok for ok, r in zip(f, m, strict=True) if r["frequency_identifiable"]]
+        z_id = [ok for ok, r in zip(z, m, strict=True) if r["damping_identifiable"]]
         modes[name] = {
             "frequency_within_5pct": float(np.mean(f)),
             "damping_within_10pct": float(np.mean(z)),
-            "frequency_interval_holds": float(np.mean(fi)),
-            "damping_interval_holds": float(np.mean(zi)),
+            "frequency_identified": len(f_id),
+            "damping_identified": len(z_id),
+            "identified_frequency_within_5pct": float(np.mean(f_id)) if f_id else None,
+            "identified_damping_within_10pct": float(np.mean(z_id)) if z_id else None,
+            "frequency_interval_holds": float(np.mean([r["frequency_inside"] for r in m])),
+            "damping_interval_holds": float(np.mean([r["damping_inside"] for r in m])),
         }
     per_key = {}
     for key in rows[0]["parameters"]:
@@ -175,9 +185,10 @@ def main():
     parser.add_argument("--vehicles", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--channels", default="body_acc,bogie1_acc,wheel1_acc")
-    parser.add_argument("--length-m", type=float, default=2000.0)
-    parser.add_argument("--speeds-kmh", default="60,120,200")
+    parser.add_argument("--length-m", type=float, default=2400.0)
+    parser.add_argument("--speeds-kmh", default=",".join(map(str, REFERENCE_SPEEDS_KMH)))
     parser.add_argument("--unknown-roughness", action="store_true")
+    parser.add_argument("--bands-per-decade", type=int, default=IdentifyOptions().bands_per_decade)
     parser.add_argument("--out", default="out/identification_validation.json")
     args = parser.parse_args()
     args.speeds_kmh = [float(v) for v in args.speeds_kmh.split(",")]

@@ -2,7 +2,7 @@
 
 Per vehicle (every vehicle parameter uniform within +-20 % of nominal, seeded):
 
-1. a reference run (2 km at 60, 120, 200 km/h, roughness known) identified against the
+1. a reference run (2.4 km at 40, 110, 200 km/h, roughness known) identified against the
    nominal moving model (:func:`ridepsd.estimation.identify.identify_vehicle`);
 2. a healthy route (stretches at 40-300 km/h, the roughness changing every 200 m
    between FRA classes 6 and 3) estimated three ways: the nominal model as today, and the
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from identification_validation import random_vehicle, reference_run  # same folder
+from identification_validation import REFERENCE_SPEEDS_KMH, random_vehicle, reference_run
 from ridepsd import monitor_parameters
 from ridepsd.errors import IdentificationWarning
 from ridepsd.estimation.diagnosis import VehicleReference
@@ -132,7 +132,7 @@ def one_vehicle(seed, args, base, base_gains, channels):
         car,
         channels,
         length_m=2400.0,
-        speeds_kmh=(60, 120, 200),
+        speeds_kmh=REFERENCE_SPEEDS_KMH,
         seed=seed,
         roughness_seed=500 + seed,
     )

@@ -219,6 +219,16 @@ def test_the_modes_the_spectra_show_are_found_within_their_intervals(car, found)
         assert damping.low <= true[name][1] <= damping.high, name
 
 
+def test_a_mode_not_pinned_to_its_tolerance_is_reported_as_not_identified(found):
+    # the car body's pitch frequency rests on its pitch inertia, which a centre sensor
+    # does not see: its interval is wider than +-5 %, and the summary says so in words
+    frequency, _ = found.modes["body_pitch"]
+    assert not frequency.identifiable
+    assert frequency.high / frequency.value > 1.05
+    line = next(t for t in found.lines() if t.strip().startswith("body pitch"))
+    assert "not identified [" in line
+
+
 def test_the_parameter_file_reads_back_as_the_identified_vehicle(found, tmp_path):
     paths = found.write(tmp_path)
     assert [p.name for p in paths] == ["params.toml", "identification.json", "identification.png"]

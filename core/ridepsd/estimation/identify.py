@@ -29,7 +29,9 @@ band with the smaller of the two relative variances; :func:`section_covariance`)
 ``identifiable_ratio`` times its prior variance is reported as not identifiable, with
 the best-determined product or ratio with one other parameter (a mass and the stiffness
 it rides on: only their ratio shapes a transmissibility). The modes the spectra show
-(:func:`ridepsd.model.vehicle.sprung_modes`) get their errors by the delta method.
+(:func:`ridepsd.model.vehicle.sprung_modes`) get their errors by the delta method; a
+mode's frequency (damping ratio) counts as identified when its 95 % interval lies within
++-5 % (+-10 %) of the estimate (``IdentifyOptions.mode_tolerance``).
 
 **Discrepancy.** What the identified model still misses, per channel: the residuals
 e = ln(P / mu) + v / 2 (v the band's sampling variance, relative) of the reference
@@ -123,6 +125,15 @@ class IdentifyOptions:
     level : float
         Confidence level of the reported intervals.
     max_iterations : int
+    mode_tolerance : (float, float)
+        A mode's frequency (damping ratio) counts as identified when its interval at
+        ``level`` lies within this relative distance of the estimate (+-5 %, +-10 %):
+        a mode the reference run does not pin that closely is reported as not
+        identified, with its interval, never as a number.
+    bands_per_decade : int
+        Band density of the fit (20: one-sixth-octave bands, 12 % wide; the estimator's
+        one-third-octave bands, 26 % wide, average a resonance peak into one or two
+        numbers).
     """
 
     parameters: tuple | None = None
@@ -132,6 +143,8 @@ class IdentifyOptions:
     min_sections: int = 3
     level: float = 0.95
     max_iterations: int = 60
+    mode_tolerance: tuple = (0.05, 0.10)
+    bands_per_decade: int = 20
 
     def __post_init__(self):
         if self.parameters is not None:
@@ -307,10 +320,9 @@ class VehicleIdentification:
                 f"{e.high / e.base:.3f}]" + ("" if e.identifiable else " (not identifiable)")
             )
         for name, (f, z) in self.modes.items():
-            mark = "" if f.identifiable and z.identifiable else " (partly not identifiable)"
             out.append(
-                f"  {name.replace('_', ' '):24s} {f.value:6.3f} Hz (base {f.base:.3f}), "
-                f"damping ratio {z.value:.3f} (base {z.base:.3f}){mark}"
+                f"  {name.replace('_', ' '):24s} {_mode_text(f, 'Hz')}, damping ratio "
+                f"{_mode_text(z, '')}"
             )
         out.append(
             "  model discrepancy per band: "
@@ -363,6 +375,15 @@ class VehicleIdentification:
             fig.savefig(path, dpi=110)
             plt.close(fig)
         return fig
+
+
+def _mode_text(e: Estimate, unit: str) -> str:
+    """``0.953 Hz [0.935, 0.971]``, or ``not identified [0.80, 1.10] Hz`` when the interval
+    is wider than the mode tolerance."""
+    unit = f" {unit}" if unit else ""
+    if e.identifiable:
+        return f"{e.value:.3f}{unit} [{e.low:.3f}, {e.high:.3f}]"
+    return f"not identified [{e.low:.3f}, {e.high:.3f}]{unit}"
 
 
 def _default_keys(channels) -> tuple:
@@ -640,7 +661,9 @@ def identify_vehicle(
     (True, True)
     """
     options = options or IdentifyOptions()
-    estimator = dataclasses.replace(estimator or EstimatorOptions(), min_bins=1)
+    estimator = dataclasses.replace(
+        estimator or EstimatorOptions(), min_bins=1, bands_per_decade=options.bands_per_decade
+    )
     sections = list(sections)
     thetas = [None] * len(sections) if thetas is None else list(thetas)
     if len(thetas) != len(sections):
@@ -775,14 +798,13 @@ def _result(
         minus = _mode_values(apply_factors(params, dict(zip(keys, np.exp(down), strict=True))))
         jac[:, i] = (plus - minus) / 0.02
     mode_cov = jac @ cov_x @ jac.T
-    mode_prior = jac @ (np.eye(n_x) * prior_var) @ jac.T
     modes = {}
     for k, name in enumerate(SPRUNG_MODES):
         pair = []
         for q, quantity in enumerate(("frequency", "damping ratio")):
             row = 2 * k + q
-            var, pv = mode_cov[row, row], mode_prior[row, row]
-            ok = pv > 0 and var < options.identifiable_ratio * pv
+            var = mode_cov[row, row]
+            ok = bool(z * np.sqrt(max(var, 0.0)) <= np.log1p(options.mode_tolerance[q]))
             pair.append(
                 _estimate(
                     f"{name}_{quantity.replace(' ', '_')}",

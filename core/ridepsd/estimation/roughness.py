@@ -119,6 +119,9 @@ class EstimatorOptions:
         not persist.
     min_bins : int
         A band needs this many unmasked bins.
+    bands_per_decade : int
+        Band density: 10, one-third-octave bands (the estimator's); the identification
+        uses narrower ones (:data:`ridepsd.estimation.identify.IDENTIFICATION_BANDS_PER_DECADE`).
     """
 
     spectrum: str = "fra4"
@@ -133,6 +136,7 @@ class EstimatorOptions:
     fault_false_alarm: float = 0.01
     fault_window: int = 5
     min_bins: int = 2
+    bands_per_decade: int = 10
     reference: object | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -328,7 +332,7 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
     df = spectrum.resolution_hz
     lo, hi = options.band_limits_hz.get(name, (1.0, 0.4 * spectrum.sample_rate_hz))
     lo, hi = max(lo, 3 * df), min(hi, 0.4 * spectrum.sample_rate_hz)
-    bands = third_octave_bands(lo, hi) if hi > lo else np.empty((0, 3))
+    bands = third_octave_bands(lo, hi, options.bands_per_decade) if hi > lo else np.empty((0, 3))
     if bands.size == 0:
         return []
     last_bin = int(np.searchsorted(f, bands[-1, 2]))

@@ -358,11 +358,15 @@ def channel_spectrum(
     )
 
 
-def third_octave_bands(f_lo_hz: float, f_hi_hz: float) -> np.ndarray:
-    """Base-10 one-third-octave bands (IEC 61260) inside [f_lo, f_hi]: (n, 3) rows of
-    (lower edge, centre, upper edge), Hz."""
-    k = np.arange(np.floor(10 * np.log10(f_lo_hz)) - 1, np.ceil(10 * np.log10(f_hi_hz)) + 2)
-    centre = 10.0 ** (k / 10.0)
-    lower, upper = centre * 10 ** (-1 / 20), centre * 10 ** (1 / 20)
+def third_octave_bands(f_lo_hz: float, f_hi_hz: float, per_decade: int = 10) -> np.ndarray:
+    """Base-10 fractional-octave bands (IEC 61260) inside [f_lo, f_hi]: (n, 3) rows of
+    (lower edge, centre, upper edge), Hz. ``per_decade`` bands per decade: 10 (the
+    default) are the one-third-octave bands, 40 the one-twelfth-octave bands."""
+    k = np.arange(
+        np.floor(per_decade * np.log10(f_lo_hz)) - 1, np.ceil(per_decade * np.log10(f_hi_hz)) + 2
+    )
+    centre = 10.0 ** (k / per_decade)
+    half = 10 ** (1 / (2 * per_decade))
+    lower, upper = centre / half, centre * half
     inside = (lower >= f_lo_hz) & (upper <= f_hi_hz)
     return np.column_stack([lower, centre, upper])[inside]
