@@ -6,7 +6,8 @@
   section the evidence (each element's profile over its factor grid) and the window's
   update (adding the sections' evidence, the test, the naming), CPU per call, medians;
 - with ``--predictor``: the predictor's cold start (default grid, ``--jobs`` processes,
-  empty caches) for the identified car and for the drawing's, in the same run.
+  empty caches) for the identified car and for the drawing's, interleaved ``--runs``
+  times in the same run: medians and the median of the paired ratios.
 
     .venv/bin/python scripts/bench_identification.py [--runs 3] [--predictor] [--jobs 2]
 """
@@ -107,12 +108,20 @@ def main():
     if args.predictor:
         from ridepsd.online.predictor import Predictor
 
-        for name, params in (("identified", found.params), ("drawing", base)):
-            start = time.perf_counter()
-            Predictor(params, cache_dir=tempfile.mkdtemp(prefix="ridepsd-bench-")).prepare(
-                jobs=args.jobs
-            )
-            out[f"cold_start_{name}_s"] = time.perf_counter() - start
+        # interleaved, so that a drift of the machine's speed hits both alike
+        times = {"identified": [], "drawing": []}
+        for _ in range(args.runs):
+            for name, params in (("drawing", base), ("identified", found.params)):
+                start = time.perf_counter()
+                Predictor(params, cache_dir=tempfile.mkdtemp(prefix="ridepsd-bench-")).prepare(
+                    jobs=args.jobs
+                )
+                times[name].append(time.perf_counter() - start)
+        for name, values in times.items():
+            out[f"cold_start_{name}_s"] = statistics.median(values)
+        out["cold_start_ratio"] = statistics.median(
+            a / b for a, b in zip(times["identified"], times["drawing"], strict=True)
+        )
     print(json.dumps(out, indent=1))
 
 

@@ -105,6 +105,17 @@ def scores(estimates, truth, fault_truth=None) -> dict:
             "factor_median": float(np.median([e.diagnosis.factor for e in named]))
             if named
             else None,
+            # the faulty element's own factor and error in every window, flagged or not
+            "element_factor_median": float(
+                np.median([e.diagnosis.factors[key] for e in windows if e.diagnosis])
+            )
+            if windows
+            else None,
+            "element_se_log_median": float(
+                np.median([e.diagnosis.se_log[key] for e in windows if e.diagnosis])
+            )
+            if windows
+            else None,
             "named": sorted(
                 {
                     e.diagnosis.element
@@ -155,7 +166,13 @@ def one_vehicle(seed, args, base, base_gains, channels):
     sections = route(args.sections, seed)
     record, truth = synthesize(car, channels, sections, seed=100 + seed)
     spectra = section_spectra(record)
-    out = {"seed": seed, "identify_cpu_s": identify_s, "discrepancy": found.discrepancy}
+    out = {
+        "seed": seed,
+        "identify_cpu_s": identify_s,
+        "discrepancy": found.discrepancy,
+        "parameter_se_log": found.parameter_se_log,
+        "reference_change_se_log": found.change_se_log,
+    }
     nominal = estimate_sections(spectra, base_gains, base, options=estimator)
     out["nominal"] = scores(nominal.sections, truth)
     start = time.process_time()
@@ -204,8 +221,9 @@ def main():
         )
     summary = {}
     for case in rows[0]:
-        if case in ("seed", "identify_cpu_s", "discrepancy", "estimate_cpu_s_per_section"):
-            continue
+        value = rows[0][case]
+        if not (isinstance(value, dict) and "all" in value):
+            continue  # not an estimated case: the seed, timings, the identification's errors
         summary[case] = {
             band: {
                 key: pooled(rows, case, band, key)
@@ -219,9 +237,17 @@ def main():
                 key: float(np.mean([r[case]["fault"][key] for r in rows]))
                 for key in ("flagged", "named_right", "factor_interval_holds")
             }
+            for key in ("element_factor_median", "element_se_log_median"):
+                summary[case]["fault"][key] = float(
+                    np.median([r[case]["fault"][key] for r in rows])
+                )
             summary[case]["fault"]["named"] = sorted(
                 {n for r in rows for n in r[case]["fault"]["named"]}
             )
+    summary["reference_change_se_log_median"] = {
+        key: float(np.median([r["reference_change_se_log"][key] for r in rows]))
+        for key in rows[0]["reference_change_se_log"]
+    }
     summary["identify_cpu_s_max"] = max(r["identify_cpu_s"] for r in rows)
     summary["estimate_cpu_s_per_section_max"] = max(r["estimate_cpu_s_per_section"] for r in rows)
     result = {"settings": vars(args), "summary": summary, "vehicles": rows}

@@ -342,6 +342,30 @@ def test_the_command_line_writes_a_file_estimate_takes(car, tmp_path, capsys):
 # --- the learned vehicle in service ---------------------------------------------------
 
 
+def test_the_reference_runs_error_of_each_channels_level_is_carried_as_persistent(found, learned):
+    # the reference run fixes each channel's level only to its own sampling error; with
+    # the parameters fitted that error is the same in every later section, like a
+    # calibration's: it reaches the estimator as a persistent per-channel error
+    _, _, options = learned
+    se = found.parameter_se_log
+    assert options.calibration_se_log == pytest.approx(se)
+    # the car body's bands carry the fewest degrees of freedom, the axle box's the most
+    assert se["body_acc"] > se["bogie1_acc"] > se["wheel1_acc"] > 0
+    # 2.4 km knows the car body's level better than one 200 m calibration section
+    # (about 0.5 dB) and the axle box's to a few hundredths of a dB
+    assert 10 * np.log10(np.exp(se["body_acc"])) < 0.5
+
+
+def test_the_persistent_error_widens_a_later_sections_interval(learned, healthy_spectra):
+    gains, params, options = learned
+    spectra, _ = healthy_spectra
+    without = dataclasses.replace(options, calibration_se_log={})
+    wide = estimate_sections(spectra[:3], gains, params, options=options).sections
+    narrow = estimate_sections(spectra[:3], gains, params, options=without).sections
+    for a, b in zip(wide, narrow, strict=True):
+        assert a.roughness.se_log > b.roughness.se_log
+
+
 def test_the_drawing_misreads_this_car(healthy_spectra):
     # the reason for all of this: the same healthy route estimated with the drawing's
     # vehicle flags most sections as faults (the car is not the model)
@@ -461,6 +485,43 @@ def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, l
     assert evidence.score_variance[i, k] != pytest.approx(
         evidence.score_variance[i, int(np.flatnonzero(GRID == 0.0)[0])], rel=0.05
     )
+
+
+def test_a_large_change_carries_the_other_parameters_errors(found):
+    # the other parameters' errors cancel in a small change but bend a halving: every
+    # element gets a positive kappa, read back from the parameter file's table
+    reference = VehicleReference.from_table(found.identification_table())
+    elements = ("secondary_stiffness", "secondary_damping", "primary_stiffness", "primary_damping")
+    for key in elements:
+        assert 0 < found.change_bend_se[key] < 1, key
+        assert reference.bend_se[key] == pytest.approx(found.change_bend_se[key])
+
+
+def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference():
+    from ridepsd.estimation.diagnosis import GRID, SectionEvidence
+
+    reference = VehicleReference(
+        se_log={"primary_damping": 0.01},
+        bend_se={"primary_damping": 0.05},
+        elements=("primary_damping",),
+    )
+
+    def window_at(x0):
+        # a parabolic profile with its minimum at x0 and curvature 1e4 (error 0.01)
+        profile = 0.5e4 * (GRID - x0) ** 2
+        evidence = SectionEvidence(
+            profile[None],
+            np.ones((1, GRID.size)),
+            np.ones((1, GRID.size)),
+            np.ones((1, GRID.size)),
+            model=None,
+        )
+        return reference.diagnose([evidence], false_alarm=0.01)
+
+    small, halved = window_at(np.log(0.9)), window_at(np.log(0.5))
+    # sqrt(0.01² + 0.01² + (0.05 ln f)²): 0.0151 at 0.9, 0.0374 at 0.5
+    assert small.se_log["primary_damping"] == pytest.approx(0.0151, abs=1e-4)
+    assert halved.se_log["primary_damping"] == pytest.approx(0.0374, abs=1e-4)
 
 
 def test_the_reference_of_an_unidentified_vehicle_is_the_prior():

@@ -14,8 +14,9 @@ profiled out (its own best theta; :class:`SectionEvidence`). Over a window of se
   irregularity drives them all), so its curvature H is corrected by the sandwich ratio
   J / H at the window's estimate (J the score's variance with the bands' covariance, as
   in identification): var x_e = (J / H)(x_e) / h(x_e), h the profile's curvature there; plus
-  the reference's own error (its identified standard error; the prior's when it was not
-  identified);
+  the reference's own error (its identified standard error with the rest of the car held,
+  the prior's when it was not identified) and kappa_e |x_e|, what the other parameters'
+  errors do to a change that large (``VehicleReference.bend_se``);
 - **test**: a change counts when |x_e| exceeds ``min_change`` (default ln 1.1: smaller
   changes are within a vehicle's tolerances) by more than z sigma, one-sided, z at the
   false-alarm rate Bonferroni-divided over the elements;
@@ -37,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.stats
 
-from ridepsd.estimation.identify import CHANNEL_NAMES, section_covariance
+from ridepsd.estimation.identify import CHANNEL_NAMES, carry_identification, section_covariance
 from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
 
 __all__ = [
@@ -97,6 +98,10 @@ class FaultDiagnosis:
     diagnosable : tuple of str
         Elements whose error in this window is below ``max_se``.
     level : float
+    factors, se_log : dict of str -> float
+        Every element's factor in the window and the standard error of its logarithm
+        (the window's and the reference's together): what a change of each would have
+        to exceed.
     """
 
     element: str | None
@@ -109,6 +114,8 @@ class FaultDiagnosis:
     sections: int
     diagnosable: tuple
     level: float = 0.95
+    factors: dict = field(default_factory=dict)
+    se_log: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
@@ -121,6 +128,8 @@ class FaultDiagnosis:
             "flagged": self.flagged,
             "sections": self.sections,
             "diagnosable": list(self.diagnosable),
+            "factors": dict(self.factors),
+            "se_log": dict(self.se_log),
         }
 
     def text(self) -> str:
@@ -138,6 +147,10 @@ class VehicleReference:
     ----------
     se_log : dict of str -> float
         Per element the standard error of the reference's ln value.
+    bend_se : dict of str -> float
+        Per element kappa_e: a change of ln factor x carries the further reference error
+        kappa_e |x| (the other parameters' errors bending a large change;
+        :attr:`~ridepsd.estimation.identify.VehicleIdentification.change_bend_se`).
     elements : tuple of str
     min_change : float
         ln factor below which a change is not a fault.
@@ -155,6 +168,7 @@ class VehicleReference:
     """
 
     se_log: dict
+    bend_se: dict = field(default_factory=dict)
     elements: tuple = ELEMENTS
     min_change: float = float(np.log(1.1))
     max_se: float = 0.25
@@ -168,11 +182,13 @@ class VehicleReference:
         car held). Without a table (the nominal vehicle) or an entry, every element is
         known to ``unknown_se_log``, the identification prior's spread."""
         entries = (table or {}).get("parameters", {})
-        se = {}
+        se, bend = {}, {}
         for key in kwargs.get("elements", ELEMENTS):
             value = entries.get(key, {}).get("change_se_log", unknown_se_log)
             se[key] = float(value) if np.isfinite(value) else float(unknown_se_log)
-        return cls(se_log=se, **kwargs)
+            value = entries.get(key, {}).get("change_bend_se", 0.0)
+            bend[key] = float(value) if np.isfinite(value) else 0.0
+        return cls(se_log=se, bend_se=bend, **kwargs)
 
     def _transfer(self, params, channels) -> TransferGrid:
         key = (params, tuple(channels))
@@ -224,15 +240,29 @@ class VehicleReference:
             x, curvature = _minimum(total[i])
             r = float(np.interp(x, GRID, ratio[i]))  # at the window's estimate
             variance = r / curvature if curvature > 0 else np.inf
-            se = float(np.sqrt(variance + self.se_log.get(key, 0.0) ** 2))
+            reference = self.se_log.get(key, 0.0) ** 2 + (self.bend_se.get(key, 0.0) * x) ** 2
+            se = float(np.sqrt(variance + reference))
             gain = (total[i, _ZERO] - _value_at(total[i], x)) / max(r, 1e-12)
             if np.sqrt(variance) < self.max_se:
                 diagnosable.append(key)
             rows.append((key, x, se, gain))
         usable = [r for r in rows if r[0] in diagnosable]
+        factors = {key: float(np.exp(x)) for key, x, _, _ in rows}
+        errors = {key: se for key, _, se, _ in rows}
         if not usable:
             return FaultDiagnosis(
-                None, "", 1.0, 0.0, np.inf, 1.0, False, len(window), (), self.level
+                None,
+                "",
+                1.0,
+                0.0,
+                np.inf,
+                1.0,
+                False,
+                len(window),
+                (),
+                self.level,
+                factors,
+                errors,
             )
         best = max(usable, key=lambda r: r[3])
         p_values = [
@@ -251,6 +281,8 @@ class VehicleReference:
             sections=len(window),
             diagnosable=tuple(diagnosable),
             level=self.level,
+            factors=factors,
+            se_log=errors,
         )
 
     def bands_under(self, evidence: SectionEvidence, diagnosis: FaultDiagnosis) -> dict:
@@ -325,14 +357,16 @@ def _value_at(values: np.ndarray, x: float) -> float:
 def learned_options(table: dict | None, options):
     """``options`` (:class:`~ridepsd.estimation.roughness.EstimatorOptions`) for the
     vehicle of a parameter file whose ``[identification]`` table is ``table``
-    (:func:`ridepsd.model.params.read_identification`): its model discrepancy and a
+    (:func:`ridepsd.model.params.read_identification`): its model discrepancy, its
+    parameters' error per channel
+    (:func:`~ridepsd.estimation.identify.carry_identification`) and a
     :class:`VehicleReference` for the fault diagnosis. ``table`` None: ``options``
     unchanged (the drawing's vehicle, today's estimator)."""
     if table is None:
         return options
     discrepancy = {str(k): float(v) for k, v in table.get("discrepancy", {}).items()}
+    parameter_se = {str(k): float(v) for k, v in table.get("parameter_se_log", {}).items()}
     return dataclasses.replace(
-        options,
-        discrepancy={**options.discrepancy, **discrepancy},
+        carry_identification(options, discrepancy, parameter_se),
         reference=VehicleReference.from_table(table),
     )

@@ -75,6 +75,7 @@ __all__ = [
     "IdentificationError",
     "IdentifyOptions",
     "VehicleIdentification",
+    "carry_identification",
     "identify_vehicle",
     "section_covariance",
 ]
@@ -228,6 +229,16 @@ class VehicleIdentification:
         Per channel: band centres (Hz), and per section the measured, identified and
         base band means (for :meth:`plot`).
     iterations : int
+    change_bend_se : dict of str -> float
+        Per suspension element kappa_e: a change of ln factor x is known against this
+        reference to sqrt(change_se_log² + (kappa_e x)²). The other parameters' errors
+        cancel in a small change (a healthy window reproduces the reference's spectra
+        whatever they are) but bend a large one: a halved damper on a car whose bogie
+        mass is 10 % off is not the same shape change as on the true car.
+    parameter_se_log : dict of str -> float
+        Per channel the standard error of its own ln roughness scale that the
+        parameters' error causes, the mean over the reference sections: the same in
+        every later section (:func:`carry_identification`).
     """
 
     base: ModelParameters
@@ -243,11 +254,15 @@ class VehicleIdentification:
     sensors: str
     residuals: dict = field(repr=False, compare=False)
     iterations: int = 0
+    parameter_se_log: dict = field(default_factory=dict)
+    change_bend_se: dict = field(default_factory=dict)
 
     def estimator_options(self, options: EstimatorOptions | None = None) -> EstimatorOptions:
-        """``options`` carrying this identification's model discrepancy."""
-        options = options or EstimatorOptions()
-        return dataclasses.replace(options, discrepancy=dict(self.discrepancy))
+        """``options`` carrying this identification's model discrepancy and its
+        parameters' error (:func:`carry_identification`)."""
+        return carry_identification(
+            options or EstimatorOptions(), self.discrepancy, self.parameter_se_log
+        )
 
     def to_dict(self) -> dict:
         """JSON-ready summary."""
@@ -260,6 +275,7 @@ class VehicleIdentification:
                 for name, (f, z) in self.modes.items()
             },
             "discrepancy_ln": dict(self.discrepancy),
+            "parameter_se_log": dict(self.parameter_se_log),
             "thetas": self.thetas.tolist(),
             "not_identifiable": list(self.messages),
             "iterations": self.iterations,
@@ -268,7 +284,8 @@ class VehicleIdentification:
     def identification_table(self) -> dict:
         """The ``[identification]`` table of the parameter file (what the fault
         diagnosis and the estimator read back): per parameter its factor against the
-        base, ln standard error and identifiability, and the discrepancy per channel."""
+        base, ln standard error and identifiability, the discrepancy and the
+        parameters' error of each channel's level (:attr:`parameter_se_log`) per channel."""
         return {
             "sensors": self.sensors,
             "parameters": {
@@ -276,11 +293,17 @@ class VehicleIdentification:
                     "factor": e.factor,
                     "se_log": e.se_log,
                     "change_se_log": self.change_se_log[k],
+                    **(
+                        {"change_bend_se": self.change_bend_se[k]}
+                        if k in self.change_bend_se
+                        else {}
+                    ),
                     "identifiable": e.identifiable,
                 }
                 for k, e in self.parameters.items()
             },
             "discrepancy": dict(self.discrepancy),
+            "parameter_se_log": dict(self.parameter_se_log),
             "not_identifiable": list(self.messages),
         }
 
@@ -451,6 +474,9 @@ class _Problem:
                 for s, m in enumerate(self.models)
                 for c in m.channels.values()
             ]
+        )
+        self.channel_of = np.concatenate(
+            [np.full(c.measured.size, n) for m in self.models for n, c in m.channels.items()]
         )
 
     def thetas(self, phi: np.ndarray) -> list:
@@ -832,6 +858,113 @@ def _result(
         sensors=sensors,
         residuals=residuals,
         iterations=iterations,
+        parameter_se_log=_parameter_error(problem, x, phi, cov_x),
+        change_bend_se=_change_bending(problem, x, phi, cov_x),
+    )
+
+
+def _change_bending(problem: _Problem, x, phi, cov_x, step: float = 0.01) -> dict:
+    """Per suspension element kappa_e (:attr:`VehicleIdentification.change_bend_se`).
+
+    A window fits the change Delta_b(f) = ln mu_b(x + e ln f) - ln mu_b(x) of its bands
+    (the roughness projected out per section). With the reference off by delta in the
+    other parameters the measured change is Delta_b computed at x + delta: the fitted
+    ln f moves by g' delta, g = sum_b w D_b dDelta_b/dx / sum_b w D_b² (D_b = d ln mu_b /
+    d ln f at the changed car), variance g' Sigma g. Evaluated on the reference sections
+    at f = 0.5 and 2; kappa_e² the mean of variance / (ln f)²."""
+    keys = list(problem.keys)
+    elements = [k for k in keys if parameter(k).element]
+    w = 0.5 * problem.dof
+    sections = problem.section_of
+    out = {}
+
+    def ln_mu(at):
+        return np.log(problem.evaluate(at, phi)[0])
+
+    def projected(column, t):
+        # the roughness direction (d ln mu / d ln theta per section) projected out
+        out = column.copy()
+        for s in np.unique(sections):
+            rows = sections == s
+            out[rows] -= (
+                t[rows] * np.sum(w[rows] * t[rows] * column[rows]) / np.sum(w[rows] * t[rows] ** 2)
+            )
+        return out
+
+    for key in elements:
+        i = keys.index(key)
+        others = [k for k in range(len(keys)) if k != i]
+        ratios = []
+        for ln_f in (np.log(0.5), np.log(2.0)):
+            changed = x.copy()
+            changed[i] += ln_f
+            mu, long = problem.evaluate(changed, phi)
+            t = long / mu
+            up, down = changed.copy(), changed.copy()
+            up[i] += step
+            down[i] -= step
+            d = projected((ln_mu(up) - ln_mu(down)) / (2 * step), t)
+            information = np.sum(w * d**2)
+            if information <= 0:
+                continue
+            g = np.zeros(len(keys))
+            for k in others:
+                plus, minus = x.copy(), x.copy()
+                plus[k] += step
+                minus[k] -= step
+                plus_f, minus_f = plus.copy(), minus.copy()
+                plus_f[i] += ln_f
+                minus_f[i] += ln_f
+                bend = (ln_mu(plus_f) - ln_mu(plus)) - (ln_mu(minus_f) - ln_mu(minus))
+                g[k] = np.sum(w * d * projected(bend / (2 * step), t)) / information
+            ratios.append(float(g @ cov_x @ g) / ln_f**2)
+        if ratios:
+            out[key] = float(np.sqrt(max(np.mean(ratios), 0.0)))
+    return out
+
+
+def _parameter_error(problem: _Problem, x, phi, cov_x) -> dict:
+    """Per channel the standard error of its own ln theta that the identified
+    parameters' error causes: in each reference section, ln theta_c solves the channel's
+    score, so d ln theta_c / dx = -sum_b w t_b D_b / sum_b w t_b² (t_b = d ln mu_b / d ln
+    theta, D_b = d ln mu_b / dx), and its variance g' Sigma_x g; the mean over the
+    sections (their speeds)."""
+    n_x = x.size
+    if n_x == 0:
+        return {}
+    mu, long = problem.evaluate(x, phi)
+    d = problem.derivatives(x, phi, mu, long)[:, :n_x]
+    w = 0.5 * problem.dof
+    t = long / mu
+    out = {}
+    for name in dict.fromkeys(problem.channel_of):
+        variances = []
+        for s in range(len(problem.models)):
+            rows = (problem.channel_of == name) & (problem.section_of == s)
+            info = np.sum(w[rows] * t[rows] ** 2)
+            if not rows.any() or info <= 0:
+                continue
+            g = -(w[rows] * t[rows]) @ d[rows] / info
+            variances.append(float(g @ cov_x @ g))
+        if variances:
+            out[str(name)] = float(np.sqrt(max(np.mean(variances), 0.0)))
+    return out
+
+
+def carry_identification(options: EstimatorOptions, discrepancy: dict, parameter_se_log: dict):
+    """``options`` with what an identified model still misses: the per-band discrepancy
+    (``EstimatorOptions.discrepancy``) and, per channel, the error of its roughness scale
+    that the parameters' own error causes, the same in every later section, added in
+    quadrature to ``EstimatorOptions.calibration_se_log`` (a persistent error like a
+    calibration's: it widens every roughness interval by the channels' shares and enters
+    the vehicle tests)."""
+    persistent = dict(options.calibration_se_log)
+    for name, se in parameter_se_log.items():
+        persistent[name] = float(np.hypot(persistent.get(name, 0.0), se))
+    return dataclasses.replace(
+        options,
+        discrepancy={**options.discrepancy, **discrepancy},
+        calibration_se_log=persistent,
     )
 
 
