@@ -67,7 +67,11 @@ CASES = [
     ("estimate HEADER_CSV --out OUT", "no samples"),
     ("estimate RECORD --out OUT --noise seat_acc=1e-6", "unknown channel 'seat_acc'"),
     ("estimate RECORD --out OUT --noise body_acc=x", "--noise 'body_acc=x': 'x' is not a number"),
-    ("estimate RECORD --out OUT --calibrate 0:x", "--calibrate"),
+    ("estimate RECORD --out OUT --calibrate 0:x", "--calibrate: '0:x': A_V 'x' is not a number"),
+    (
+        "estimate RECORD --out OUT --calibrate 99:0.5",
+        "--calibrate: the record has no full section 99",
+    ),
     ("estimate RECORD --out OUT --calibration MISSING", "--calibration .*missing: no such file"),
     ("estimate RECORD --out OUT --calibration EMPTY_YAML", "not a calibration.json"),
     ("identify MISSING --out OUT", "missing"),

@@ -65,6 +65,15 @@ def test_before_any_input_the_prediction_is_stale(wide_predictor):
     assert (status.name, status.level) == (PREDICTION, Level.STALE)
 
 
+def test_the_precompute_state_reads_not_started_then_done(wide_predictor):
+    # the test predictor's grid is already computed: prepare finds nothing missing, and
+    # the diagnostics say so instead of "0/0 speeds"
+    session = _session(wide_predictor)
+    assert session.statuses(0.0)[0].values["precompute"] == "not started"
+    session.prepare(jobs=1)
+    assert session.statuses(0.0)[0].values["precompute"] == "done (all cached)"
+
+
 def test_waiting_for_a_class_is_ok_and_says_so(wide_predictor):
     session = _session(wide_predictor)
     session.on_speed(0.0, 30.0)

@@ -26,6 +26,7 @@ __all__ = [
     "parameters",
     "positive_float",
     "prepared_predictor",
+    "section_a_v",
     "section_index",
     "speed_kmh",
 ]
@@ -41,6 +42,23 @@ def positive_float(text: str) -> float:
     if not value > 0.0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
     return value
+
+
+def section_a_v(text: str) -> tuple[int, float]:
+    """``SECTION:A_V`` (an integer section, A_V > 0 in cm²·rad/m) as (section, A_V)."""
+    index, sep, a_v = text.partition(":")
+    try:
+        section = int(index)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected SECTION:A_V, SECTION an integer"
+        ) from None
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected SECTION:A_V")
+    try:
+        return section, positive_float(a_v)
+    except argparse.ArgumentTypeError as error:
+        raise argparse.ArgumentTypeError(f"{text!r}: A_V {error}") from None
 
 
 def speed_kmh(text: str) -> float:

@@ -102,6 +102,16 @@ def _result_values(result) -> dict:
     return values
 
 
+def _precompute_text(done: int, total: int, prepared: bool) -> str:
+    """``failed``, ``not started``, ``12/40 speeds`` while it runs, ``done (12 computed)``
+    or ``done (all cached)``."""
+    if done < 0:
+        return "failed"
+    if prepared:
+        return f"done ({total} computed)" if total else "done (all cached)"
+    return f"{done}/{total} speeds" if total else "not started"
+
+
 def prediction_status(session, now_s: float) -> Status:
     """The prediction side at ``now_s``: STALE without recent input, OK while standing or
     waiting, else the level of the last prediction, with its figures."""
@@ -111,7 +121,7 @@ def prediction_status(session, now_s: float) -> Status:
         "speed_mps": monitor.speed_mps,
         "track_class": monitor.track_class,
         "spectrum": session.config["spectrum"],
-        "precompute": "failed" if done < 0 else f"{done}/{total} speeds",
+        "precompute": _precompute_text(done, total, session.prepared),
         "cache": predictor.cache_problem or "ok",
         "last_decision": getattr(session.last_decision, "action", "none"),
         **dict(sorted(monitor.counts.items())),

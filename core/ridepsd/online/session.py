@@ -174,6 +174,8 @@ class MonitorSession:
         Measured messages taken per channel (refused ones included).
     progress : (int, int)
         Grid speeds computed / to compute by :meth:`prepare` (-1 done: it failed).
+    prepared : bool
+        :meth:`prepare` has finished: every grid speed is in the predictor.
     """
 
     def __init__(
@@ -200,6 +202,7 @@ class MonitorSession:
         self.recent_estimates: deque = deque(maxlen=history)
         self.measured_taken: Counter = Counter()
         self.progress = (0, 0)
+        self.prepared = False
         self._stop = threading.Event()
 
     # ---- configuration ------------------------------------------------------------
@@ -248,6 +251,7 @@ class MonitorSession:
             if missing:
                 self._log("precompute", f"precomputing {missing} grid speeds on {jobs} processes")
             self.predictor.prepare(jobs=jobs, progress=self._on_progress)
+            self.prepared = True
             self._log(
                 "precompute",
                 f"ready: {len(self.predictor.speeds_mps)} grid speeds in "

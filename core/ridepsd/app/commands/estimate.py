@@ -43,6 +43,7 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--calibrate",
         metavar="SECTION:A_V",
+        type=opts.section_a_v,
         help="fit per-channel gains on section SECTION of known A_V (cm^2 rad/m), write "
         "calibration.json in --out and use them",
     )
@@ -99,11 +100,11 @@ def main(args) -> int:
     spectra = section_spectra(record, SectionOptions(section_length_m=args.section_length_m))
     out = Path(args.out)
     if args.calibrate:
-        index, _, a_v = args.calibrate.partition(":")
-        reference = [s for s in spectra if s.index == int(index)]
+        index, a_v = args.calibrate
+        reference = [s for s in spectra if s.index == index]
         if not reference:
             raise ValueError(f"--calibrate: the record has no full section {index}")
-        theta = float(a_v) / options.track.roughness
+        theta = a_v / options.track.roughness
         fitted = calibrate(reference, theta, gains, params, options)
         out.mkdir(parents=True, exist_ok=True)
         (out / "calibration.json").write_text(
