@@ -452,9 +452,9 @@ def test_online_observation_names_the_element_and_the_node_publishes_it(car, lea
 def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, learned):
     # J at a grid factor far from the reference (primary damping x 0.55) against J
     # computed there from scratch: the bands' covariance rebuilt at that factor's band
-    # means and roughness (identify.section_covariance), the score differenced along the
-    # grid at that roughness. The evidence carries the reference's relative covariance
-    # instead; a band's relative spread depends on the roughness only through the mix
+    # means and roughness (identify.section_covariance, with the discrepancy the bands
+    # carry), the score differenced along the grid at that roughness. The evidence
+    # carries the reference's relative covariance instead; a band's relative spread depends on the roughness only through the mix
     # of its long- and short-wave parts (here the profiled roughness moves by 20 %, the
     # two J by 0.03 %): 1 %.
     from ridepsd.estimation.diagnosis import GRID
@@ -478,7 +478,7 @@ def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, l
     sizes = np.cumsum([ch.measured.size for ch in evidence.model.channels.values()])[:-1]
     means = dict(zip(evidence.model.channels, np.split(mu[1], sizes), strict=True))
     g = w / mu[1] * d
-    direct = g @ section_covariance(evidence.model, theta, means) @ g
+    direct = g @ section_covariance(evidence.model, theta, means, options.discrepancy) @ g
     assert evidence.score_variance[i, k] == pytest.approx(direct, rel=0.01)
     # and it is not the reference's (18 % apart here): the error is taken where the
     # window's estimate is

@@ -219,8 +219,9 @@ class VehicleReference:
         t0 = theta[0, _ZERO]
         mu0 = t0 * a[0, _ZERO] + c[0, _ZERO]
         mu_dict = dict(zip(model.channels, np.split(mu0, np.cumsum(sizes)[:-1]), strict=True))
-        # the bands' relative covariance: a band's spread scales with its mean
-        relative = section_covariance(model, t0, mu_dict) / np.outer(mu0, mu0)
+        # the bands' relative covariance (a band's spread scales with its mean), with the
+        # model discrepancy the bands' dof already carry
+        relative = section_covariance(model, t0, mu_dict, options.discrepancy) / np.outer(mu0, mu0)
         h, j = _sandwich(0.5 * dof, theta, a, c, relative)
         return SectionEvidence(profile, theta, h, j, model)
 
