@@ -454,9 +454,9 @@ def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, l
     # computed there from scratch: the bands' covariance rebuilt at that factor's band
     # means and roughness (identify.section_covariance, with the discrepancy the bands
     # carry), the score differenced along the grid at that roughness. The evidence
-    # carries the reference's relative covariance instead; a band's relative spread depends on the roughness only through the mix
-    # of its long- and short-wave parts (here the profiled roughness moves by 20 %, the
-    # two J by 0.03 %): 1 %.
+    # carries the reference's relative covariance instead; a band's relative spread
+    # depends on the roughness only through the mix of its long- and short-wave parts
+    # (here the profiled roughness moves by 20 %, the two J by 0.03 %): 1 %.
     from ridepsd.estimation.diagnosis import GRID
     from ridepsd.estimation.identify import section_covariance
 
