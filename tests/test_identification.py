@@ -226,7 +226,7 @@ def test_a_mode_not_pinned_to_its_tolerance_is_reported_as_not_identified(found)
     assert not frequency.identifiable
     assert frequency.high / frequency.value > 1.05
     line = next(t for t in found.lines() if t.strip().startswith("body pitch"))
-    assert "not identified [" in line
+    assert "(not identified to +-5 %)" in line
 
 
 def test_the_parameter_file_reads_back_as_the_identified_vehicle(found, tmp_path):

@@ -229,6 +229,8 @@ class VehicleIdentification:
         Per channel: band centres (Hz), and per section the measured, identified and
         base band means (for :meth:`plot`).
     iterations : int
+    mode_tolerance : (float, float)
+        Of :class:`IdentifyOptions` (what "identified" means for a mode).
     change_bend_se : dict of str -> float
         Per suspension element kappa_e: a change of ln factor x is known against this
         reference to sqrt(change_se_log² + (kappa_e x)²). The other parameters' errors
@@ -256,6 +258,7 @@ class VehicleIdentification:
     iterations: int = 0
     parameter_se_log: dict = field(default_factory=dict)
     change_bend_se: dict = field(default_factory=dict)
+    mode_tolerance: tuple = (0.05, 0.10)
 
     def estimator_options(self, options: EstimatorOptions | None = None) -> EstimatorOptions:
         """``options`` carrying this identification's model discrepancy and its
@@ -343,9 +346,10 @@ class VehicleIdentification:
                 f"{e.high / e.base:.3f}]" + ("" if e.identifiable else " (not identifiable)")
             )
         for name, (f, z) in self.modes.items():
+            f_tol, z_tol = self.mode_tolerance
             out.append(
-                f"  {name.replace('_', ' '):24s} {_mode_text(f, 'Hz')}, damping ratio "
-                f"{_mode_text(z, '')}"
+                f"  {name.replace('_', ' '):24s} {_mode_text(f, 'Hz', f_tol)}, damping ratio "
+                f"{_mode_text(z, '', z_tol)}"
             )
         out.append(
             "  model discrepancy per band: "
@@ -400,13 +404,12 @@ class VehicleIdentification:
         return fig
 
 
-def _mode_text(e: Estimate, unit: str) -> str:
-    """``0.953 Hz [0.935, 0.971]``, or ``not identified [0.80, 1.10] Hz`` when the interval
-    is wider than the mode tolerance."""
+def _mode_text(e: Estimate, unit: str, tolerance: float) -> str:
+    """``0.953 Hz [0.935, 0.971]``, or ``0.955 Hz [0.903, 1.011] (not identified to
+    +-5 %)`` when the interval is wider than the mode tolerance."""
     unit = f" {unit}" if unit else ""
-    if e.identifiable:
-        return f"{e.value:.3f}{unit} [{e.low:.3f}, {e.high:.3f}]"
-    return f"not identified [{e.low:.3f}, {e.high:.3f}]{unit}"
+    text = f"{e.value:.3f}{unit} [{e.low:.3f}, {e.high:.3f}]"
+    return text if e.identifiable else f"{text} (not identified to +-{100 * tolerance:.0f} %)"
 
 
 def _default_keys(channels) -> tuple:
@@ -860,6 +863,7 @@ def _result(
         iterations=iterations,
         parameter_se_log=_parameter_error(problem, x, phi, cov_x),
         change_bend_se=_change_bending(problem, x, phi, cov_x),
+        mode_tolerance=tuple(options.mode_tolerance),
     )
 
 
