@@ -5,7 +5,8 @@ Per vehicle (every vehicle parameter uniform within +-20 % of nominal, seeded):
 1. a reference run (2.4 km at 40, 110, 200 km/h, roughness known) identified against the
    nominal moving model (:func:`ridepsd.estimation.identify.identify_vehicle`);
 2. a healthy route (stretches at 40-300 km/h, the roughness changing every 200 m
-   between FRA classes 6 and 3) estimated three ways: the nominal model as today, and the
+   between FRA classes 6 and 3) estimated three ways: the nominal model as today, the
+   true car's own model (the yardstick: what knowing the car exactly gives), and the
    identified vehicle with its discrepancy and fault reference;
 3. with ``--faults``, the same route driven with each fault, estimated with the
    identified vehicle: flags per 1 km window, the element named, its factor's interval,
@@ -175,6 +176,9 @@ def one_vehicle(seed, args, base, base_gains, channels):
     }
     nominal = estimate_sections(spectra, base_gains, base, options=estimator)
     out["nominal"] = scores(nominal.sections, truth)
+    # the yardstick: the true car's own model, known exactly (no identification)
+    true_model = estimate_sections(spectra, moving_gains(car), car, options=estimator)
+    out["true_model"] = scores(true_model.sections, truth)
     start = time.process_time()
     learned_run = estimate_sections(spectra, learned_gains, learned, options=learned_options)
     out["estimate_cpu_s_per_section"] = (time.process_time() - start) / max(len(spectra), 1)
