@@ -265,6 +265,20 @@ ONE_ELEMENT = IdentifyOptions(parameters=("secondary_damping",))
 # --- bad reference runs --------------------------------------------------------------
 
 
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("bands_per_decade", 2),
+        ("bands_per_decade", 20.0),
+        ("mode_tolerance", (0.05,)),
+        ("mode_tolerance", (0.05, 1.5)),
+    ],
+)
+def test_bad_identification_options_are_refused_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        IdentifyOptions(**{field: value})
+
+
 def test_a_reference_run_too_short_is_refused(car):
     record, truth = _reference_record(car, speeds_kmh=(60.0,))
     with pytest.raises(IdentificationError, match="too short: 2 usable"):

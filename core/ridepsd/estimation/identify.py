@@ -160,6 +160,10 @@ class IdentifyOptions:
             raise ValueError(f"identifiable_ratio = {self.identifiable_ratio!r}: need 0..1")
         if not 0 < self.level < 1:
             raise ValueError(f"level = {self.level!r}: need 0..1")
+        if not all(0 < t < 1 for t in self.mode_tolerance) or len(self.mode_tolerance) != 2:
+            raise ValueError(f"mode_tolerance = {self.mode_tolerance!r}: need two values in 0..1")
+        if not (isinstance(self.bands_per_decade, int) and self.bands_per_decade >= 3):
+            raise ValueError(f"bands_per_decade = {self.bands_per_decade!r}: need an integer >= 3")
 
 
 @dataclass(frozen=True)
@@ -287,8 +291,9 @@ class VehicleIdentification:
     def identification_table(self) -> dict:
         """The ``[identification]`` table of the parameter file (what the fault
         diagnosis and the estimator read back): per parameter its factor against the
-        base, ln standard error and identifiability, the discrepancy and the
-        parameters' error of each channel's level (:attr:`parameter_se_log`) per channel."""
+        base, ln standard error, identifiability, ``change_se_log`` and (elements)
+        ``change_bend_se``; per channel the discrepancy and the parameters' error of its
+        level (:attr:`parameter_se_log`)."""
         return {
             "sensors": self.sensors,
             "parameters": {

@@ -153,6 +153,8 @@ class EstimatorOptions:
         for name, tau in self.discrepancy.items():
             if not (np.isfinite(tau) and tau >= 0):
                 raise ValueError(f"discrepancy of {name} = {tau!r}: need a finite value >= 0")
+        if not (isinstance(self.bands_per_decade, int) and self.bands_per_decade >= 3):
+            raise ValueError(f"bands_per_decade = {self.bands_per_decade!r}: need an integer >= 3")
         if not (isinstance(self.fault_window, int) and self.fault_window >= 1):
             raise ValueError(f"fault_window = {self.fault_window!r}: need an integer >= 1")
 
