@@ -174,3 +174,25 @@ def test_precompute_workers_run_their_blas_on_one_thread_each():
     with worker_pool(2) as pool:
         counts = [pool.submit(_blas_threads).result() for _ in range(2)]
     assert all(count and set(count) == {1} for count in counts), counts
+
+
+def test_ending_workers_with_a_half_written_result_does_not_hang_the_pool():
+    # a worker ended while it writes its result leaves part of a message in the result
+    # pipe, and the pool's manager thread waits for the rest (this process hung at exit
+    # after the test suite once). The half message is written here by hand: a header
+    # announcing 100 bytes, then 10 of them. The 60 s join is a guard against a hang,
+    # not a timing: the manager returns as soon as it reads end-of-file.
+    import struct
+    import threading
+
+    from ridepsd.online.workers import terminate_workers, worker_pool
+
+    pool = worker_pool(1)
+    assert pool.submit(os.getpid).result() != os.getpid()  # the worker is running
+    writer = pool._result_queue._writer
+    os.write(writer.fileno(), struct.pack("!i", 100) + b"x" * 10)
+    terminate_workers(pool)
+    done = threading.Thread(target=pool.shutdown, kwargs={"wait": True}, daemon=True)
+    done.start()
+    done.join(timeout=60)
+    assert not done.is_alive(), "the pool's manager thread waits for the rest of a message"

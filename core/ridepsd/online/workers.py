@@ -29,6 +29,7 @@ __all__ = ["single_blas_thread", "terminate_workers", "worker_pool"]
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 _WATCHDOG_S = 0.5
+_TERMINATE_WAIT_S = 10.0  # SIGTERM ends a worker at once; this only bounds a wedged one
 
 
 def _watch_parent(parent_pid: int) -> None:
@@ -78,10 +79,23 @@ def worker_pool(jobs: int) -> ProcessPoolExecutor:
 
 def terminate_workers(pool: ProcessPoolExecutor) -> None:
     """Send SIGTERM to every worker of ``pool`` now (their running tasks are lost; the
-    pool becomes broken and is then shut down by its owner)."""
+    pool becomes broken and is then shut down by its owner).
+
+    A worker ended while it writes a result leaves part of a message in the pool's result
+    pipe; the pool's manager thread would then wait for the rest forever, and with it
+    this process at exit (``concurrent.futures`` joins that thread). Once the workers are
+    gone, this process's own copy of the pipe's writing end is closed, so the manager
+    reads end-of-file instead and marks the pool broken.
+    """
     stop = getattr(pool, "terminate_workers", None)  # Python >= 3.14
     if stop is not None:
         stop()
         return
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
         process.terminate()
+    for process in processes:
+        process.join(timeout=_TERMINATE_WAIT_S)
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    if writer is not None and not any(process.is_alive() for process in processes):
+        writer.close()
