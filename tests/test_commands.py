@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -135,11 +136,16 @@ def test_bag_play_and_record_on_the_ros_graph(tmp_path, monkeypatch):
             stderr=subprocess.PIPE,
             text=True,
         )
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(record.stdout), daemon=True)
+        reader.start()
         # deadlines for what must happen, generous for a busy machine: the recorder
-        # opens its bag once it has found the topic's publisher (metadata.yaml comes when
-        # the bag is closed), then 50 messages go by (awkward_b at 5x: about 1 s)
+        # finds the topic's publisher, its subscription is matched and it says so when
+        # the first message arrives (opening the bag is not enough: on a busy machine
+        # the match came later than the 50 messages that followed), then 50 messages go
+        # by at the probe (awkward_b at 5x: about 1 s)
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not any(out.glob("*.mcap")):
+        while time.monotonic() < deadline and "first message on /speed\n" not in lines:
             executor.spin_once(timeout_sec=0.2)
             if record.poll() is not None:
                 break
@@ -148,13 +154,17 @@ def test_bag_play_and_record_on_the_ros_graph(tmp_path, monkeypatch):
         while time.monotonic() < deadline and len(seen) < opened + 50:
             executor.spin_once(timeout_sec=0.2)
         record.send_signal(signal.SIGINT)
-        printed, errors = record.communicate(timeout=60)
+        record.wait(timeout=60)
+        reader.join(timeout=60)
+        errors = record.stderr.read()
+        printed = "".join(lines)
     finally:
         play.send_signal(signal.SIGINT)
         played, _ = play.communicate(timeout=60)
         executor.shutdown()
         probe.destroy_node()
         rclpy.shutdown(context=context)
+    assert "first message on /speed" in printed, errors
     assert len(seen) >= opened + 50, "the player's /speed never reached the probe"
     assert record.returncode == 0, errors
     assert play.returncode == 0 and "published" in played

@@ -52,9 +52,14 @@ def main(args, ros_args=()) -> int:
     with ros_graph(list(ros_args)) as executor:
         recorder = BagRecorder(args.out_bag, _types(executor, args.topics, args.wait_s))
         executor.add_node(recorder)
+        heard = set()
         try:
             while rclpy.ok():
                 executor.spin_once(timeout_sec=0.1)
+                for topic in sorted(set(recorder.received) - heard):
+                    # the subscription now matches a publisher: recording has started
+                    print(f"first message on {topic}", flush=True)
+                    heard.add(topic)
         finally:
             recorder.close()
             print(f"recorded {recorder.count} messages to {args.out_bag}")
