@@ -70,7 +70,11 @@ def _serve_until_stopped(server: ViewServer, source=None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     print(f"ridepsd view: serving {server.url} (Ctrl-C to stop)", flush=True)
     try:
-        stop.wait()
+        # in short waits: a signal caught on another thread (rclpy's, DDS's) only marks
+        # itself pending, and Python runs its handler when the main thread next wakes; an
+        # endless wait could sleep through SIGTERM (the view then never stopped)
+        while not stop.wait(timeout=0.2):
+            pass
     except KeyboardInterrupt:
         pass
     finally:
