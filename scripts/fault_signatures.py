@@ -21,7 +21,7 @@ from ridepsd import monitor_parameters
 from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.parametric import apply_factors
 from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ
-from ridepsd.estimation.spectra import third_octave_bands
+from ridepsd.estimation.spectra import fractional_octave_bands
 
 FAULTS = ",".join(
     (
@@ -58,7 +58,7 @@ def main():
         print(f"{key} x {factor}")
         for name in CHANNELS:
             low, high = DEFAULT_BAND_LIMITS_HZ[name]
-            bands = third_octave_bands(low, min(high, 400.0))
+            bands = fractional_octave_bands(low, min(high, 400.0))
             change = 10 * np.log10(
                 band_means(faulty, name, bands) / band_means(healthy, name, bands)
             )

@@ -467,12 +467,12 @@ def test_estimate_names_a_bad_csv_header(tmp_path, capsys):
 
 
 def _band_means(gains, channel, f_lo, f_hi):
-    from ridepsd.estimation.spectra import third_octave_bands
+    from ridepsd.estimation.spectra import fractional_octave_bands
 
     return np.array(
         [
             gains.at(channel, np.linspace(lo, hi, 400)).mean()
-            for lo, _, hi in third_octave_bands(f_lo, f_hi)
+            for lo, _, hi in fractional_octave_bands(f_lo, f_hi)
         ]
     )
 

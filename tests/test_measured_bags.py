@@ -268,10 +268,10 @@ def _exact_period_mean(predictor, speed, frequencies):
 
 def _band_ratios(gains, reference, name):
     from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ
-    from ridepsd.estimation.spectra import third_octave_bands
+    from ridepsd.estimation.spectra import fractional_octave_bands
 
     out = []
-    for lo, centre, hi in third_octave_bands(*DEFAULT_BAND_LIMITS_HZ[name]):
+    for lo, centre, hi in fractional_octave_bands(*DEFAULT_BAND_LIMITS_HZ[name]):
         x = np.linspace(lo, hi, 400)
         out.append((centre, gains.at(name, x).mean() / reference.at(name, x).mean()))
     return out

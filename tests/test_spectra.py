@@ -97,3 +97,18 @@ def test_bad_speed_and_wavenumber_are_refused():
         spatial_to_temporal_per_hz(spectrum_by_name("fra6").spatial_psd, np.array([1.0]), 0.0)
     with pytest.raises(ValueError, match="positive"):
         spectrum_by_name("fra6").spatial_psd(np.array([0.0]))
+
+
+def test_fractional_octave_bands_halve_the_one_third_octave_bands():
+    # IEC 61260 base-10 bands: 10 per decade are the one-third-octave bands (centres
+    # 10^(k/10): 1.2589, 1.5849, 1.9953 ... Hz; the 1 Hz band reaches below 1 Hz, so it is
+    # not inside [1, 100]); at 20 per decade every other centre is one of them, the bands
+    # tile the range edge to edge and each spans 10^(1/20)
+    from ridepsd.estimation.spectra import fractional_octave_bands
+
+    thirds = fractional_octave_bands(1.0, 100.0)
+    sixths = fractional_octave_bands(1.0, 100.0, 20)
+    np.testing.assert_allclose(thirds[:3, 1], [1.2589254, 1.5848932, 1.9952623], rtol=1e-7)
+    np.testing.assert_allclose(sixths[1::2, 1], thirds[:, 1], rtol=1e-12)
+    np.testing.assert_allclose(sixths[1:, 0], sixths[:-1, 2], rtol=1e-12)
+    np.testing.assert_allclose(sixths[:, 2] / sixths[:, 0], 10 ** (1 / 20), rtol=1e-12)

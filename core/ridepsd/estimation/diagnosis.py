@@ -252,18 +252,18 @@ class VehicleReference:
         errors = {key: se for key, _, se, _ in rows}
         if not usable:
             return FaultDiagnosis(
-                None,
-                "",
-                1.0,
-                0.0,
-                np.inf,
-                1.0,
-                False,
-                len(window),
-                (),
-                self.level,
-                factors,
-                errors,
+                element=None,
+                label="",
+                factor=1.0,
+                low=0.0,
+                high=np.inf,
+                p_value=1.0,
+                flagged=False,
+                sections=len(window),
+                diagnosable=(),
+                level=self.level,
+                factors=factors,
+                se_log=errors,
             )
         best = max(usable, key=lambda r: r[3])
         p_values = [

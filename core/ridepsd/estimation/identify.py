@@ -160,7 +160,7 @@ class IdentifyOptions:
             raise ValueError(f"identifiable_ratio = {self.identifiable_ratio!r}: need 0..1")
         if not 0 < self.level < 1:
             raise ValueError(f"level = {self.level!r}: need 0..1")
-        if not all(0 < t < 1 for t in self.mode_tolerance) or len(self.mode_tolerance) != 2:
+        if len(self.mode_tolerance) != 2 or not all(0 < t < 1 for t in self.mode_tolerance):
             raise ValueError(f"mode_tolerance = {self.mode_tolerance!r}: need two values in 0..1")
         if not (isinstance(self.bands_per_decade, int) and self.bands_per_decade >= 3):
             raise ValueError(f"bands_per_decade = {self.bands_per_decade!r}: need an integer >= 3")
@@ -262,7 +262,7 @@ class VehicleIdentification:
     iterations: int = 0
     parameter_se_log: dict = field(default_factory=dict)
     change_bend_se: dict = field(default_factory=dict)
-    mode_tolerance: tuple = (0.05, 0.10)
+    mode_tolerance: tuple = field(default_factory=lambda: IdentifyOptions().mode_tolerance)
 
     def estimator_options(self, options: EstimatorOptions | None = None) -> EstimatorOptions:
         """``options`` carrying this identification's model discrepancy and its
@@ -573,12 +573,12 @@ def _fit(problem: _Problem, options: IdentifyOptions):
     return x, phi, precision, iterations
 
 
-def _sandwich(problem: _Problem, x, phi, precision, discrepancy=None):
+def _sandwich(problem: _Problem, x, phi, precision, d, discrepancy=None):
     """(H + P)^-1 (J + P) (H + P)^-1 over (x, phi) and each parameter's error with the
-    others held; ``discrepancy`` ({channel: tau}) adds to the bands' variance."""
+    others held; ``d``: d ln mu / d (x, phi) there (:meth:`_Problem.derivatives`);
+    ``discrepancy`` ({channel: tau}) adds to the bands' variance."""
     n_x = x.size
-    mu, long = problem.evaluate(x, phi)
-    d = problem.derivatives(x, phi, mu, long)
+    mu, _ = problem.evaluate(x, phi)
     w = 0.5 * problem.dof
     h = (d * w[:, None]).T @ d
     j = np.zeros_like(h)
@@ -740,7 +740,9 @@ def identify_vehicle(
     x, phi, precision, iterations = _fit(problem, options)
     discrepancy, residuals = _discrepancy(problem, x, phi, len(keys) + len(unknown))
     # the parameters' errors with what the model still misses in every band
-    covariance, change = _sandwich(problem, x, phi, precision, discrepancy)
+    mu, long = problem.evaluate(x, phi)
+    d = problem.derivatives(x, phi, mu, long)
+    covariance, change = _sandwich(problem, x, phi, precision, d, discrepancy)
     n_x = len(keys)
     if unknown:
         se_phi = np.sqrt(np.diag(covariance)[n_x:])
@@ -751,7 +753,17 @@ def identify_vehicle(
                 "sections (--reference SECTION:A_V) or add a channel"
             )
     return _result(
-        problem, x, phi, covariance, change, params, options, iterations, discrepancy, residuals
+        problem,
+        x,
+        phi,
+        covariance,
+        change,
+        params,
+        options,
+        iterations,
+        discrepancy,
+        residuals,
+        sensitivity=(long / mu, d[:, :n_x]),
     )
 
 
@@ -777,8 +789,22 @@ def _warn_thin(models, channels) -> None:
 
 
 def _result(
-    problem, x, phi, covariance, change, params, options, iterations, discrepancy, residuals
+    problem,
+    x,
+    phi,
+    covariance,
+    change,
+    params,
+    options,
+    iterations,
+    discrepancy,
+    residuals,
+    *,
+    sensitivity,
 ):
+    """The :class:`VehicleIdentification`; ``sensitivity``: (d ln mu / d ln theta,
+    d ln mu / dx) of every band at the identified car."""
+    t, d = sensitivity
     keys = problem.keys
     n_x = len(keys)
     z = scipy.stats.norm.ppf(0.5 + options.level / 2)
@@ -866,13 +892,13 @@ def _result(
         sensors=sensors,
         residuals=residuals,
         iterations=iterations,
-        parameter_se_log=_parameter_error(problem, x, phi, cov_x),
-        change_bend_se=_change_bending(problem, x, phi, cov_x),
+        parameter_se_log=_parameter_error(problem, cov_x, d, t),
+        change_bend_se=_change_bending(problem, x, phi, cov_x, d),
         mode_tolerance=tuple(options.mode_tolerance),
     )
 
 
-def _change_bending(problem: _Problem, x, phi, cov_x, step: float = 0.01) -> dict:
+def _change_bending(problem: _Problem, x, phi, cov_x, d, step: float = 0.01) -> dict:
     """Per suspension element kappa_e (:attr:`VehicleIdentification.change_bend_se`).
 
     A window fits the change Delta_b(f) = ln mu_b(x + e ln f) - ln mu_b(x) of its bands
@@ -880,15 +906,19 @@ def _change_bending(problem: _Problem, x, phi, cov_x, step: float = 0.01) -> dic
     other parameters the measured change is Delta_b computed at x + delta: the fitted
     ln f moves by g' delta, g = sum_b w D_b dDelta_b/dx / sum_b w D_b² (D_b = d ln mu_b /
     d ln f at the changed car), variance g' Sigma g. Evaluated on the reference sections
-    at f = 0.5 and 2; kappa_e² the mean of variance / (ln f)²."""
+    at f = 0.5 and 2; kappa_e² the mean of variance / (ln f)². ``d``: d ln mu / dx at the
+    reference (:meth:`_Problem.derivatives`, the same ``step``)."""
     keys = list(problem.keys)
-    elements = [k for k in keys if parameter(k).element]
     w = 0.5 * problem.dof
     sections = problem.section_of
-    out = {}
 
     def ln_mu(at):
         return np.log(problem.evaluate(at, phi)[0])
+
+    def shifted(k, by):
+        out = x.copy()
+        out[k] += by
+        return out
 
     def projected(column, t):
         # the roughness direction (d ln mu / d ln theta per section) projected out
@@ -900,51 +930,47 @@ def _change_bending(problem: _Problem, x, phi, cov_x, step: float = 0.01) -> dic
             )
         return out
 
-    for key in elements:
-        i = keys.index(key)
-        others = [k for k in range(len(keys)) if k != i]
+    out = {}
+    for i, key in enumerate(keys):
+        if not parameter(key).element:
+            continue
         ratios = []
         for ln_f in (np.log(0.5), np.log(2.0)):
-            changed = x.copy()
-            changed[i] += ln_f
+            changed = shifted(i, ln_f)
             mu, long = problem.evaluate(changed, phi)
             t = long / mu
             up, down = changed.copy(), changed.copy()
             up[i] += step
             down[i] -= step
-            d = projected((ln_mu(up) - ln_mu(down)) / (2 * step), t)
-            information = np.sum(w * d**2)
+            d_f = projected((ln_mu(up) - ln_mu(down)) / (2 * step), t)
+            information = np.sum(w * d_f**2)
             if information <= 0:
                 continue
             g = np.zeros(len(keys))
-            for k in others:
-                plus, minus = x.copy(), x.copy()
-                plus[k] += step
-                minus[k] -= step
-                plus_f, minus_f = plus.copy(), minus.copy()
-                plus_f[i] += ln_f
-                minus_f[i] += ln_f
-                bend = (ln_mu(plus_f) - ln_mu(plus)) - (ln_mu(minus_f) - ln_mu(minus))
-                g[k] = np.sum(w * d * projected(bend / (2 * step), t)) / information
+            for k in range(len(keys)):
+                if k == i:
+                    continue  # the element's own error is change_se_log
+                plus, minus = shifted(k, step), shifted(k, -step)
+                plus[i] += ln_f
+                minus[i] += ln_f
+                # d Delta / dx_k: the changed car's derivative less the reference's
+                bend = (ln_mu(plus) - ln_mu(minus)) / (2 * step) - d[:, k]
+                g[k] = np.sum(w * d_f * projected(bend, t)) / information
             ratios.append(float(g @ cov_x @ g) / ln_f**2)
         if ratios:
             out[key] = float(np.sqrt(max(np.mean(ratios), 0.0)))
     return out
 
 
-def _parameter_error(problem: _Problem, x, phi, cov_x) -> dict:
+def _parameter_error(problem: _Problem, cov_x, d, t) -> dict:
     """Per channel the standard error of its own ln theta that the identified
     parameters' error causes: in each reference section, ln theta_c solves the channel's
     score, so d ln theta_c / dx = -sum_b w t_b D_b / sum_b w t_b² (t_b = d ln mu_b / d ln
-    theta, D_b = d ln mu_b / dx), and its variance g' Sigma_x g; the mean over the
-    sections (their speeds)."""
-    n_x = x.size
-    if n_x == 0:
+    theta, D_b = d ln mu_b / dx: ``t`` and ``d`` at the identified car), and its variance
+    g' Sigma_x g; the mean over the sections (their speeds)."""
+    if d.shape[1] == 0:
         return {}
-    mu, long = problem.evaluate(x, phi)
-    d = problem.derivatives(x, phi, mu, long)[:, :n_x]
     w = 0.5 * problem.dof
-    t = long / mu
     out = {}
     for name in dict.fromkeys(problem.channel_of):
         variances = []

@@ -45,7 +45,7 @@ from ridepsd.estimation.spectra import (
     SectionSpectra,
     WelchCovariance,
     WelchSpectrum,
-    third_octave_bands,
+    fractional_octave_bands,
 )
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.spectra import TrackSpectrum, roughness_class_bounds, spectrum_by_name
@@ -121,7 +121,7 @@ class EstimatorOptions:
         A band needs this many unmasked bins.
     bands_per_decade : int
         Band density: 10, one-third-octave bands (the estimator's); the identification
-        uses narrower ones (:data:`ridepsd.estimation.identify.IDENTIFICATION_BANDS_PER_DECADE`).
+        uses narrower ones (:attr:`ridepsd.estimation.identify.IdentifyOptions.bands_per_decade`).
     """
 
     spectrum: str = "fra4"
@@ -334,7 +334,9 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
     df = spectrum.resolution_hz
     lo, hi = options.band_limits_hz.get(name, (1.0, 0.4 * spectrum.sample_rate_hz))
     lo, hi = max(lo, 3 * df), min(hi, 0.4 * spectrum.sample_rate_hz)
-    bands = third_octave_bands(lo, hi, options.bands_per_decade) if hi > lo else np.empty((0, 3))
+    bands = (
+        fractional_octave_bands(lo, hi, options.bands_per_decade) if hi > lo else np.empty((0, 3))
+    )
     if bands.size == 0:
         return []
     last_bin = int(np.searchsorted(f, bands[-1, 2]))

@@ -42,8 +42,8 @@ __all__ = [
     "WelchCovariance",
     "WelchSpectrum",
     "channel_spectrum",
+    "fractional_octave_bands",
     "section_spectra",
-    "third_octave_bands",
     "window_transform",
 ]
 
@@ -358,7 +358,7 @@ def channel_spectrum(
     )
 
 
-def third_octave_bands(f_lo_hz: float, f_hi_hz: float, per_decade: int = 10) -> np.ndarray:
+def fractional_octave_bands(f_lo_hz: float, f_hi_hz: float, per_decade: int = 10) -> np.ndarray:
     """Base-10 fractional-octave bands (IEC 61260) inside [f_lo, f_hi]: (n, 3) rows of
     (lower edge, centre, upper edge), Hz. ``per_decade`` bands per decade: 10 (the
     default) are the one-third-octave bands, 40 the one-twelfth-octave bands."""
