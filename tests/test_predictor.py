@@ -311,6 +311,34 @@ def test_the_speeds_the_focus_needs_are_computed_first(params, tmp_path):
     assert predictor.query(172 / 3.6, 6).std("body_acc") > 0  # answered before the grid
 
 
+def test_a_cancel_from_another_thread_ends_the_workers_and_keeps_what_was_finished(
+    params, tmp_path
+):
+    import threading
+
+    config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": tuple(range(100, 200, 10))})
+    predictor = Predictor(params, config, cache_dir=tmp_path)
+    first_done, cancelled = threading.Event(), threading.Event()
+
+    def hold_after_the_first(done, total):  # the prepare waits here until the cancel came
+        first_done.set()
+        cancelled.wait(timeout=60)
+
+    run = threading.Thread(
+        target=predictor.prepare, kwargs={"jobs": 2, "progress": hold_after_the_first}
+    )
+    run.start()
+    assert first_done.wait(timeout=120)  # a guard against a hang, not a timing
+    predictor.cancel()
+    cancelled.set()
+    run.join(timeout=60)
+    assert not run.is_alive()
+    assert multiprocessing.active_children() == []  # the workers are gone
+    missing = predictor.missing_speeds_kmh()
+    assert 1 <= len(config.speeds_kmh) - len(missing) <= 2  # the first results, cached
+    assert not predictor.ready
+
+
 def test_without_a_focus_speeds_are_computed_in_grid_order(params, tmp_path):
     config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": (100.0, 110.0, 120.0, 130.0)})
     predictor = Predictor(params, config, cache_dir=tmp_path)

@@ -32,7 +32,6 @@ import time
 import warnings
 from collections import OrderedDict
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -210,6 +209,7 @@ def _compute(params: ModelParameters, config: PredictorConfig, speed_mps: float)
 # threads that read and verify cache files at a warm start (one per core: measured on
 # 2 cores, 1.16 s with one thread, 0.76 s with two, 0.82 s with four)
 _LOAD_THREADS = min(4, os.cpu_count() or 1)
+_CANCEL_POLL_S = 0.2  # how soon a running prepare notices a cancel from another thread
 
 # Unit-spectrum responses are stored (on disk and in memory) in single precision: a
 # relative rounding of 6e-8 is far below any model or quadrature error, and it halves
@@ -336,7 +336,6 @@ class Predictor:
         self._spectrum_cache = _RecentlyUsed(SPECTRUM_CACHE_SPECTRA * self._speeds_mps.size)
         self.timings_s: dict[str, float] = {}
         self._cancel = threading.Event()
-        self._pool = None
         self._focus_mps: float | None = None
         self.cache_problem: str | None = None  # why results are kept in memory only
 
@@ -381,7 +380,7 @@ class Predictor:
         self.timings_s["load_s"] = time.perf_counter() - start
         total, done = len(pending), 0
         start = time.perf_counter()
-        pool = self._pool = worker_pool(jobs) if jobs > 1 and total > 1 else None
+        pool = worker_pool(jobs) if jobs > 1 and total > 1 else None
         running = {}  # future -> speed (km/h)
         try:
             while pending or running:
@@ -391,7 +390,9 @@ class Predictor:
                     while pending and len(running) < jobs:
                         kmh = self._next_speed(pending)
                         running[pool.submit(_worker, self._task(kmh))] = kmh
-                    ready, _ = wait(running, return_when=FIRST_COMPLETED)
+                    ready = ()
+                    while not ready and not self._cancel.is_set():
+                        ready, _ = wait(running, _CANCEL_POLL_S, FIRST_COMPLETED)
                     finished = [future.result() for future in ready]
                     for future in ready:
                         del running[future]
@@ -401,17 +402,15 @@ class Predictor:
                     if progress is not None:
                         progress(done, total)
                 if self._cancel.is_set():
+                    if pool is not None:
+                        terminate_workers(pool)  # do not wait for the running speeds
                     break
-        except BrokenProcessPool:
-            if not self._cancel.is_set():
-                raise
         except BaseException:
             if pool is not None:
                 terminate_workers(pool)  # Ctrl-C or an error: do not wait for running speeds
             raise
         finally:
             if pool is not None:
-                self._pool = None
                 pool.shutdown(cancel_futures=True)
         self.timings_s["compute_s"] = time.perf_counter() - start
         return self
@@ -453,12 +452,10 @@ class Predictor:
             raise RuntimeError(f"speed {speed_kmh} km/h: the file just written did not verify")
 
     def cancel(self) -> None:
-        """Stop a running :meth:`prepare` (from another thread): its workers are ended now,
-        what was finished stays loaded and cached."""
+        """Stop a running :meth:`prepare` (from another thread): within 0.2 s its own
+        thread, which owns the worker pool, ends the workers (in-process, without a pool:
+        after the speed being computed); what was finished stays loaded and cached."""
         self._cancel.set()
-        pool = self._pool
-        if pool is not None:
-            terminate_workers(pool)
 
     def check_cache(self) -> str | None:
         """Try writing to the cache folder now (before any long work): None if it can be

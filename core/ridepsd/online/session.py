@@ -251,6 +251,8 @@ class MonitorSession:
             if missing:
                 self._log("precompute", f"precomputing {missing} grid speeds on {jobs} processes")
             self.predictor.prepare(jobs=jobs, progress=self._on_progress)
+            if self._stop.is_set():
+                return  # stopped: what was finished stays cached, nothing more to say
             self.prepared = True
             self._log(
                 "precompute",

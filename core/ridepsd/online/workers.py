@@ -79,13 +79,19 @@ def worker_pool(jobs: int) -> ProcessPoolExecutor:
 
 def terminate_workers(pool: ProcessPoolExecutor) -> None:
     """Send SIGTERM to every worker of ``pool`` now (their running tasks are lost; the
-    pool becomes broken and is then shut down by its owner).
+    pool becomes broken and is then shut down by its owner). Call it from the thread
+    that owns the pool, the one that shuts it down: both close the pool's pipes.
 
     A worker ended while it writes a result leaves part of a message in the pool's result
     pipe; the pool's manager thread would then wait for the rest forever, and with it
     this process at exit (``concurrent.futures`` joins that thread). Once the workers are
     gone, this process's own copy of the pipe's writing end is closed, so the manager
     reads end-of-file instead and marks the pool broken.
+
+    Returns once the manager thread has released the pool's pipes: had the process
+    begun to exit meanwhile, ``concurrent.futures``' exit hook (Python 3.11) could write
+    to the wake-up pipe the manager is closing and print ``OSError: Bad file
+    descriptor``.
     """
     stop = getattr(pool, "terminate_workers", None)  # Python >= 3.14
     if stop is not None:
@@ -99,3 +105,6 @@ def terminate_workers(pool: ProcessPoolExecutor) -> None:
     writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
     if writer is not None and not any(process.is_alive() for process in processes):
         writer.close()
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None and manager is not threading.current_thread():
+        manager.join(timeout=_TERMINATE_WAIT_S)
