@@ -9,7 +9,9 @@ JSON: per vehicle the true and identified factors with their intervals, the mode
 errors, the time; and over all vehicles the coverage of the 95 % intervals of what was
 reported identifiable and the share of modes within +-5 % (frequency) / +-10 % (damping
 ratio), and the same among the modes reported identified (interval within the
-tolerance).
+tolerance); per mode also the share an unbiased estimator with the intervals' own
+standard errors would reach (what the data allow) and the reference length at which
+that share would be 90 %.
 
     python scripts/identification_validation.py --vehicles 10 [--channels body_acc,bogie1_acc]
         [--unknown-roughness] [--bands-per-decade 40] [--out out/identification_validation.json]
@@ -123,6 +125,9 @@ def one_vehicle(seed, channels, args, base, base_gains):
             "damping_inside": bool(z.low <= tz <= z.high),
             "frequency_identifiable": f.identifiable,
             "damping_identifiable": z.identifiable,
+            # the interval's own standard error (log scale): what the data allow
+            "frequency_se": _log_se(f),
+            "damping_se": _log_se(z),
         }
     return {
         "seed": seed,
@@ -136,7 +141,29 @@ def one_vehicle(seed, channels, args, base, base_gains):
     }
 
 
-def summary(rows) -> dict:
+def _log_se(estimate) -> float:
+    """The standard error (log scale) a 95 % interval [low, high] stands for."""
+    return float(np.log(estimate.high / estimate.low) / (2 * 1.96))
+
+
+def _share_within(se: np.ndarray, tolerance: float) -> float:
+    """The share of cars an unbiased estimator with these standard errors (log scale)
+    would put within +-tolerance: what the data allow, whatever the estimator."""
+    from scipy.special import erf
+
+    return float(np.mean(erf(np.log1p(tolerance) / (np.sqrt(2) * se))))
+
+
+def _length_for(se: np.ndarray, tolerance: float, length_m: float) -> float:
+    """The reference length (m) at which these standard errors, shrinking as
+    1/sqrt(length), would put 90 % of the cars within +-tolerance."""
+    from scipy.optimize import brentq
+
+    scale = brentq(lambda c: _share_within(se * c, tolerance) - 0.9, 1e-3, 1e3)
+    return float(length_m * scale**-2)
+
+
+def summary(rows, length_m) -> dict:
     inside = [p["inside"] for r in rows for p in r["parameters"].values() if p["identifiable"]]
     inside += [c["inside"] for r in rows for c in r["combinations"] if c["identifiable"]]
     modes = {}
@@ -156,6 +183,11 @@ def summary(rows) -> dict:
             "frequency_interval_holds": float(np.mean([r["frequency_inside"] for r in m])),
             "damping_interval_holds": float(np.mean([r["damping_inside"] for r in m])),
         }
+        for kind, tolerance in (("frequency", 0.05), ("damping", 0.10)):
+            se = np.array([r[f"{kind}_se"] for r in m])
+            modes[name][f"{kind}_se_median"] = float(np.median(se))
+            modes[name][f"{kind}_within_allowed_by_data"] = _share_within(se, tolerance)
+            modes[name][f"{kind}_length_needed_m"] = _length_for(se, tolerance, length_m)
     per_key = {}
     for key in rows[0]["parameters"]:
         flags = [r["parameters"][key] for r in rows]
@@ -201,7 +233,7 @@ def main():
         print(
             json.dumps({"seed": rows[-1]["seed"], "cpu_s": round(rows[-1]["cpu_s"], 1)}), flush=True
         )
-    result = {"settings": vars(args), "summary": summary(rows), "vehicles": rows}
+    result = {"settings": vars(args), "summary": summary(rows, args.length_m), "vehicles": rows}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))

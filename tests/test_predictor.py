@@ -339,6 +339,24 @@ def test_a_cancel_from_another_thread_ends_the_workers_and_keeps_what_was_finish
     assert not predictor.ready
 
 
+def test_a_sessions_background_precompute_has_ended_when_cancel_returns(params, tmp_path):
+    # the node's shutdown: the workers gone and their pool shut down before the process
+    # exits (whenever the cancel comes: before the pool exists, or while it runs)
+    from ridepsd.online.config import MonitorConfig
+    from ridepsd.online.session import MonitorSession
+
+    # 40 speeds: seconds of work, where the cancel comes at once
+    config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": tuple(range(100, 300, 5))})
+    session = MonitorSession(
+        MonitorConfig.from_values({}), Predictor(params, config, cache_dir=tmp_path)
+    )
+    session.start_prepare(jobs=2)
+    session.cancel()
+    assert not session._prepare_thread.is_alive()
+    assert multiprocessing.active_children() == []
+    assert not session.prepared  # stopped, not "ready"
+
+
 def test_without_a_focus_speeds_are_computed_in_grid_order(params, tmp_path):
     config = PredictorConfig(**{**SMALL.__dict__, "speeds_kmh": (100.0, 110.0, 120.0, 130.0)})
     predictor = Predictor(params, config, cache_dir=tmp_path)

@@ -49,7 +49,6 @@ INPUT_DEPTH = 1000
 LOG_INTERVAL_S = 5.0  # the same kind of log line at most this often
 _LOG_LEVELS = {"precompute": "info", "not_ready": "info", "precompute_failed": "error"}
 _INPUT_TYPES = {"imu": Imu, "batch": LaserScan}
-_PRECOMPUTE_JOIN_S = 30.0  # the precompute stops at once when cancelled; this bounds a wedged one
 
 
 class RideMonitorNode(Node):
@@ -77,11 +76,7 @@ class RideMonitorNode(Node):
         self.create_subscription(UInt8, "track_class", self._on_class, INPUT_DEPTH)
         self._publish([self.session.frequencies()])
         self._diagnostics = self._output(DiagnosticArray, "/diagnostics", 10)
-        jobs = self.session.config["precompute_jobs"]
-        self._precompute = threading.Thread(
-            target=self.session.prepare, args=(jobs,), name="ridepsd-precompute", daemon=True
-        )
-        self._precompute.start()
+        self.session.start_prepare(self.session.config["precompute_jobs"])
         period = 1.0 / self.session.config["diagnostics_rate_hz"]
         self.create_timer(period, self._publish_diagnostics)
 
@@ -195,10 +190,8 @@ class RideMonitorNode(Node):
         self._diagnostics.publish(array)
 
     def shutdown(self) -> None:
-        """Stop background work: the precompute's worker processes end now, and its
-        thread has shut their pool down when this returns (or after a 30 s bound)."""
+        """Stop background work: the precompute's worker processes end now."""
         self.session.cancel()
-        self._precompute.join(timeout=_PRECOMPUTE_JOIN_S)
 
 
 def main(argv: list[str] | None = None) -> int:

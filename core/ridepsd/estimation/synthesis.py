@@ -36,9 +36,14 @@ __all__ = ["DEFAULT_NOISE_PSD", "RouteSection", "Truth", "random_route", "synthe
 PAD = 32
 
 
-# white noise floors of the synthetic sensors, (m/s²)²/Hz: a good MEMS car-body sensor,
-# bogie and axle-box piezo accelerometers (the defaults of the generator and the node)
-DEFAULT_NOISE_PSD = {"body_acc": 1e-7, "bogie1_acc": 1e-6, "bogie2_acc": 1e-6, "wheel1_acc": 1e-4}
+# white noise floors of the synthetic sensors, (m/s²)²/Hz, for every measurable channel:
+# good MEMS car-body sensors, bogie and axle-box piezo accelerometers (the defaults of the
+# generator and the node)
+DEFAULT_NOISE_PSD = {
+    **dict.fromkeys(("body_acc", "body_front_acc", "body_rear_acc"), 1e-7),
+    **dict.fromkeys(("bogie1_acc", "bogie2_acc"), 1e-6),
+    **dict.fromkeys(("wheel1_acc", "wheel2_acc", "wheel3_acc", "wheel4_acc"), 1e-4),
+}
 
 
 @dataclass(frozen=True)

@@ -61,6 +61,7 @@ __all__ = ["MonitorSession", "Publication", "build_predictor", "gain_source", "o
 
 # the latest section estimates kept for listeners (bounded: the node runs for months)
 RECENT_ESTIMATES = 64
+_PREPARE_JOIN_S = 30.0  # a cancelled precompute stops within 0.2 s; this bounds a wedged one
 
 
 @dataclass(frozen=True)
@@ -204,6 +205,7 @@ class MonitorSession:
         self.progress = (0, 0)
         self.prepared = False
         self._stop = threading.Event()
+        self._prepare_thread: threading.Thread | None = None
 
     # ---- configuration ------------------------------------------------------------
     def _monitor_settings(self, config: MonitorConfig) -> MonitorSettings:
@@ -270,10 +272,21 @@ class MonitorSession:
         if self._stop.is_set():
             raise KeyboardInterrupt  # leave the precompute loop
 
+    def start_prepare(self, jobs: int) -> None:
+        """Run :meth:`prepare` on a background thread (:meth:`cancel` ends it)."""
+        self._prepare_thread = threading.Thread(
+            target=self.prepare, args=(jobs,), name="ridepsd-precompute", daemon=True
+        )
+        self._prepare_thread.start()
+
     def cancel(self) -> None:
-        """Stop a running :meth:`prepare`: its worker processes end now."""
+        """Stop a running :meth:`prepare`: its worker processes end within 0.2 s, and when
+        this returns a background one (:meth:`start_prepare`) has shut their pool down
+        (or 30 s have passed: a bound for a wedged one)."""
         self._stop.set()
         self.predictor.cancel()
+        if self._prepare_thread is not None:
+            self._prepare_thread.join(timeout=_PREPARE_JOIN_S)
 
     # ---- events ---------------------------------------------------------------------
     def frequencies(self, stamp_ns: int = 0) -> Output:
