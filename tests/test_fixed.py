@@ -99,6 +99,8 @@ def _direct_fixed_model(params, f_hz, n_cells=300):
         # the body above the leading pivot: bounce + x pitch, x = +l_c (fig. 1)
         "body_front_acc": -(w**2) * (u[0] + 0.5 * params.vehicle.bogie_spacing_m * u[1]),
         "bogie1_acc": -(w**2) * u[2],
+        # the leading bogie's frame above wheelset 1: bounce + l_t pitch (fig. 1)
+        "bogie1_front_acc": -(w**2) * (u[2] + 0.5 * params.vehicle.wheelset_spacing_m * u[3]),
         "wheel3_acc": -(w**2) * u[WHEEL_DOFS[2]],
         "wheel1_force": forces[0],
         "wheel2_force": forces[1],

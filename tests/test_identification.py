@@ -57,7 +57,7 @@ def _reference_record(car, channels=CHANNELS, speeds_kmh=(60.0, 120.0, 200.0), s
         route,
         moving_gains(car),
         channels=channels,
-        noise_psd={c: NOISE[c] for c in channels},
+        noise_psd={c: DEFAULT_NOISE_PSD[c] for c in channels},
         section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
         seed=seed,
     )
@@ -72,7 +72,7 @@ def _route(n_per_speed=8, speeds_kmh=(80.0, 160.0, 250.0)):
 
 
 def _identify(record, truth, channels=CHANNELS, **kwargs):
-    estimator = EstimatorOptions(noise_psd={c: NOISE[c] for c in channels})
+    estimator = EstimatorOptions(noise_psd={c: DEFAULT_NOISE_PSD[c] for c in channels})
     base = monitor_parameters()
     return identify_vehicle(
         section_spectra(record, IDENTIFICATION_SECTIONS),
@@ -206,7 +206,25 @@ def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found):
     # reported as not identifiable, in words, never as a narrow interval
     pitch = found.parameters["body_pitch_inertia"]
     assert not pitch.identifiable
-    assert any(m.startswith("car-body pitch inertia not identifiable from") for m in found.messages)
+    (said,) = [m for m in found.messages if m.startswith("car-body pitch inertia not identif")]
+    assert "body_front_acc" in said  # and names the sensor that would see it
+
+
+def test_sensors_above_a_pivot_and_a_wheelset_make_both_pitch_inertias_identifiable(car):
+    # the car body above the leading pivot and the bogie frame above wheelset 1 see the
+    # pitches the centre sensors cannot: both inertias reported identifiable, their 95 %
+    # intervals holding this car's, and the bogie's pitch frequency pinned to +-5 %
+    from ridepsd.model.vehicle import sprung_modes
+
+    channels = (*CHANNELS, "body_front_acc", "bogie1_front_acc")
+    found = _identify(*_reference_record(car, channels), channels)
+    for key in ("body_pitch_inertia", "bogie_pitch_inertia"):
+        e = found.parameters[key]
+        assert e.identifiable and e.low / e.base <= CAR[key] <= e.high / e.base, key
+    frequency, _ = found.modes["bogie_pitch"]
+    assert frequency.identifiable
+    assert frequency.low <= sprung_modes(car.vehicle)["bogie_pitch"][0] <= frequency.high
+    assert not any(m.startswith(("car-body pitch", "bogie pitch")) for m in found.messages)
 
 
 def test_the_modes_the_spectra_show_are_found_within_their_intervals(car, found):

@@ -65,7 +65,7 @@ from ridepsd.estimation.parametric import (
     parameter,
 )
 from ridepsd.estimation.roughness import EstimatorOptions, band_covariance
-from ridepsd.estimation.spectra import SectionOptions
+from ridepsd.estimation.spectra import CAR_BODY_CHANNELS, SectionOptions
 from ridepsd.model.params import ModelParameters, format_parameters
 from ridepsd.model.vehicle import SPRUNG_MODES, sprung_modes
 from ridepsd.results import pyplot
@@ -86,6 +86,7 @@ CHANNEL_NAMES = {
     "body_rear_acc": "car body (rear)",
     "bogie1_acc": "bogie",
     "bogie2_acc": "bogie 2",
+    "bogie1_front_acc": "bogie (front end)",
     "wheel1_acc": "axle box",
 }
 
@@ -95,7 +96,7 @@ CHANNEL_NAMES = {
 # segments in 200 m sections its lowest band with two bins is above 2 Hz at 60 km/h).
 IDENTIFICATION_SECTIONS = SectionOptions(
     section_length_m=400.0,
-    segment_length_m={"body_acc": 100.0, "bogie1_acc": 25.0, "bogie2_acc": 25.0},
+    segment_length_m=dict.fromkeys(CAR_BODY_CHANNELS, 100.0),
 )
 
 
@@ -620,6 +621,26 @@ def _mode_values(params: ModelParameters) -> np.ndarray:
     return np.log(np.array([v for name in SPRUNG_MODES for v in modes[name]]))
 
 
+# the sensors that see a pitch, and the one to add when none of them is in the record
+_PITCH_SENSORS = {
+    "body_pitch_inertia": (
+        ("body_front_acc", "body_rear_acc", "body_pitch_acc"),
+        "a car-body sensor above a bogie pivot (body_front_acc) sees the pitch",
+    ),
+    "bogie_pitch_inertia": (
+        ("bogie1_front_acc",),
+        "a bogie-frame sensor above wheelset 1 (bogie1_front_acc) sees the pitch",
+    ),
+}
+
+
+def _hint(key: str, models) -> str:
+    """What sensor would see ``key``, when no channel of the record does ('' else)."""
+    sensors, hint = _PITCH_SENSORS.get(key, ((), ""))
+    seen = {name for model in models for name in model.channels}
+    return f" ({hint})" if sensors and not seen & set(sensors) else ""
+
+
 def _sensors(models) -> str:
     ranges: dict[str, list[float]] = {}
     for model in models:
@@ -833,7 +854,7 @@ def _result(
                     best = (variance, j, sign)
         label = parameter(key).label
         if best is None:
-            messages.append(f"{label} not identifiable from {sensors}")
+            messages.append(f"{label} not identifiable from {sensors}{_hint(key, problem.models)}")
             continue
         variance, j, sign = best
         other = parameter(keys[j]).label
@@ -845,6 +866,7 @@ def _result(
         messages.append(
             f"{label} not identifiable from {sensors}"
             + (f"; only {text} is ({value:.3f} x base)" if ok else "")
+            + _hint(key, problem.models)
         )
     # modes: delta method in ln space
     base_modes = _mode_values(params)

@@ -42,6 +42,7 @@ import scipy.stats
 
 from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.spectra import (
+    CAR_BODY_CHANNELS,
     SectionSpectra,
     WelchCovariance,
     WelchSpectrum,
@@ -67,11 +68,11 @@ __all__ = [
 # false-alarm rate given to the elements' factor tests; the channel tests keep the rest
 ELEMENT_SHARE = 0.8
 
+# per sensor family: car body (centre and pivots), bogie frames, axle boxes
 DEFAULT_BAND_LIMITS_HZ = {
-    "body_acc": (0.5, 20.0),
-    "bogie1_acc": (1.0, 200.0),
-    "bogie2_acc": (1.0, 200.0),
-    "wheel1_acc": (2.0, 800.0),
+    **dict.fromkeys(CAR_BODY_CHANNELS, (0.5, 20.0)),
+    **dict.fromkeys(("bogie1_acc", "bogie2_acc", "bogie1_front_acc"), (1.0, 200.0)),
+    **dict.fromkeys(("wheel1_acc", "wheel2_acc", "wheel3_acc", "wheel4_acc"), (2.0, 800.0)),
 }
 
 

@@ -48,7 +48,9 @@ __all__ = [
 ]
 
 # segment length per channel (m of track): the car body's content lies below ~10 Hz
-DEFAULT_SEGMENT_LENGTH_M = {"body_acc": 50.0, "bogie1_acc": 25.0, "bogie2_acc": 25.0}
+# car-body sensors (centre and above the pivots) see the slow car-body modes: longer segments
+CAR_BODY_CHANNELS = ("body_acc", "body_front_acc", "body_rear_acc")
+DEFAULT_SEGMENT_LENGTH_M = dict.fromkeys(CAR_BODY_CHANNELS, 50.0)
 FALLBACK_SEGMENT_LENGTH_M = 25.0
 
 

@@ -41,7 +41,7 @@ PAD = 32
 # generator and the node)
 DEFAULT_NOISE_PSD = {
     **dict.fromkeys(("body_acc", "body_front_acc", "body_rear_acc"), 1e-7),
-    **dict.fromkeys(("bogie1_acc", "bogie2_acc"), 1e-6),
+    **dict.fromkeys(("bogie1_acc", "bogie2_acc", "bogie1_front_acc"), 1e-6),
     **dict.fromkeys(("wheel1_acc", "wheel2_acc", "wheel3_acc", "wheel4_acc"), 1e-4),
 }
 

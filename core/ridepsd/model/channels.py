@@ -77,6 +77,11 @@ CHANNELS: dict[str, Channel] = {
             Channel(f"wheel{i}_acc", "m/s^2", f"wheelset {i} (axle box) vertical acceleration")
             for i in (2, 3, 4)
         ),
+        Channel(
+            "bogie1_front_acc",
+            "m/s^2",
+            "leading bogie frame vertical acceleration above wheelset 1 (sees its pitch)",
+        ),
     )
 }
 
@@ -94,13 +99,15 @@ def channel(name: str) -> Channel:
 
 
 # The channels an on-board monitor measures with accelerometers: car body (above its
-# centre and above the bogie pivots), bogie frames, axle boxes (vertical, m/s²).
+# centre and above the bogie pivots), bogie frames (above their centre, and the leading
+# one's end above wheelset 1), axle boxes (vertical, m/s²).
 MEASURABLE_CHANNELS = (
     "body_acc",
     "body_front_acc",
     "body_rear_acc",
     "bogie1_acc",
     "bogie2_acc",
+    "bogie1_front_acc",
     "wheel1_acc",
     "wheel2_acc",
     "wheel3_acc",

@@ -45,8 +45,9 @@ WHEEL_DOFS = (6, 7, 8, 9)
 
 # vehicle acceleration channels (see ridepsd.model.channels) and the dof each one reads
 def vehicle_channel_weights(name: str, vehicle) -> np.ndarray:
-    """w (10,) with channel ``name`` = w . (vehicle dof accelerations): a dof, or the car
-    body at a bogie pivot, z + x phi with x = +-l_c (``vehicle``: VehicleParameters)."""
+    """w (10,) with channel ``name`` = w . (vehicle dof accelerations): a dof, the car
+    body at a bogie pivot, z + x phi with x = +-l_c, or the leading bogie's frame above
+    wheelset 1, z + l_t phi (``vehicle``: VehicleParameters)."""
     weights = np.zeros(N_VEHICLE_DOF)
     l_c = 0.5 * vehicle.bogie_spacing_m
     single = {
@@ -61,6 +62,9 @@ def vehicle_channel_weights(name: str, vehicle) -> np.ndarray:
     elif name in ("body_front_acc", "body_rear_acc"):
         weights[BODY_BOUNCE] = 1.0
         weights[BODY_PITCH] = l_c if name == "body_front_acc" else -l_c
+    elif name == "bogie1_front_acc":
+        weights[BOGIE_BOUNCE[0]] = 1.0
+        weights[BOGIE_PITCH[0]] = 0.5 * vehicle.wheelset_spacing_m
     else:
         raise ValueError(f"{name!r} is not a vehicle acceleration channel")
     return weights
