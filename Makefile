@@ -39,6 +39,7 @@ demo: $(STAMP)
 		--truth $(OUT)/measured/truth.json
 	rm -rf $(OUT)/car $(OUT)/reference $(OUT)/degrading $(OUT)/degrading.estimate
 	$(BIN)/ridepsd synthesize --out $(OUT)/reference --vehicle-factors $(CAR) \
+		--channels body_acc,body_front_acc,bogie1_acc,bogie1_front_acc,wheel1_acc \
 		--speeds-kmh 40,110,200 --sections-per-speed 2 --section-length-m 400 \
 		--thetas 1.2,0.5,2,0.8,1.5,0.6 --seed 3
 	$(BIN)/ridepsd identify $(OUT)/reference/record.csv --out $(OUT)/car \
