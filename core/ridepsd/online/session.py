@@ -252,7 +252,8 @@ class MonitorSession:
             self.progress = (0, missing)
             if missing:
                 self._log("precompute", f"precomputing {missing} grid speeds on {jobs} processes")
-            self.predictor.prepare(jobs=jobs, progress=self._on_progress)
+            if not self._stop.is_set():  # a cancel that came while the cache was read
+                self.predictor.prepare(jobs=jobs, progress=self._on_progress)
             if self._stop.is_set():
                 return  # stopped: what was finished stays cached, nothing more to say
             self.prepared = True
