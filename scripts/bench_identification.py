@@ -1,7 +1,7 @@
 """Benchmark: vehicle identification, the fault window, and the predictor for a learned car.
 
-- identification of a 2.4 km reference run (40, 110, 200 km/h; three channels; the
-  roughness known), CPU and wall time, median of ``--runs``;
+- identification of a 2.4 km reference run (40, 110, 200 km/h; three channels, or
+  ``--channels``; the roughness known), CPU and wall time, median of ``--runs``;
 - the fault diagnosis in service, one BLAS thread as the node runs it: per 200 m
   section the evidence (each element's profile over its factor grid) and the window's
   update (adding the sections' evidence, the test, the naming), CPU per call, medians;
@@ -10,6 +10,7 @@
   times in the same run: medians and the median of the paired ratios.
 
     .venv/bin/python scripts/bench_identification.py [--runs 3] [--predictor] [--jobs 2]
+        [--channels body_acc,body_front_acc,bogie1_acc,bogie1_front_acc,wheel1_acc]
 """
 
 import argparse
@@ -32,6 +33,7 @@ from ridepsd.estimation.spectra import section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthesize_route
 
 CHANNELS = ("body_acc", "bogie1_acc", "wheel1_acc")
+REFERENCE_SPEEDS_KMH = (40, 110, 200)
 CAR = {"body_mass": 1.08, "secondary_damping": 0.85, "primary_stiffness": 0.9}
 
 
@@ -41,23 +43,26 @@ def main():
     parser.add_argument("--sections", type=int, default=20, help="route sections timed")
     parser.add_argument("--predictor", action="store_true")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--channels", default=",".join(CHANNELS))
     args = parser.parse_args()
+    channels = tuple(args.channels.split(","))
     base = monitor_parameters()
     car = apply_factors(base, CAR)
-    noise = {c: DEFAULT_NOISE_PSD[c] for c in CHANNELS}
+    noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
     estimator = EstimatorOptions(noise_psd=noise)
     thetas = (1.2, 0.5, 2.0, 0.8, 1.5, 0.6)
     route = [
         RouteSection(v / 3.6, thetas[2 * i + k])
-        for i, v in enumerate((40, 110, 200))
+        for i, v in enumerate(REFERENCE_SPEEDS_KMH)
         for k in range(2)
     ]
     record, truth = synthesize_route(
-        route, moving_gains(car), channels=CHANNELS, noise_psd=noise, section_length_m=400.0, seed=1
+        route, moving_gains(car), channels=channels, noise_psd=noise, section_length_m=400.0, seed=1
     )
     sections = section_spectra(record, IDENTIFICATION_SECTIONS)
     base_gains = moving_gains(base)
-    base_gains(60 / 3.6), base_gains(120 / 3.6), base_gains(200 / 3.6)  # the base model's solves
+    for v in REFERENCE_SPEEDS_KMH:  # the base model's solves, outside the timed identification
+        base_gains(v / 3.6)
     cpu, wall = [], []
     for _ in range(args.runs):
         start, clock = time.process_time(), time.perf_counter()
@@ -73,7 +78,7 @@ def main():
     gains = moving_gains(found.params)
     service = [RouteSection(160 / 3.6, thetas[k % 6]) for k in range(args.sections)]
     record, _ = synthesize_route(
-        service, moving_gains(car), channels=CHANNELS, noise_psd=noise, seed=2
+        service, moving_gains(car), channels=channels, noise_psd=noise, seed=2
     )
     spectra = section_spectra(record)
     gains(160 / 3.6)
