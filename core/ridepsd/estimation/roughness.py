@@ -42,12 +42,12 @@ import scipy.stats
 
 from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.spectra import (
-    CAR_BODY_CHANNELS,
     SectionSpectra,
     WelchCovariance,
     WelchSpectrum,
     fractional_octave_bands,
 )
+from ridepsd.model.channels import AXLE_BOX_CHANNELS, BOGIE_CHANNELS, CAR_BODY_CHANNELS
 from ridepsd.model.params import ModelParameters
 from ridepsd.model.spectra import TrackSpectrum, roughness_class_bounds, spectrum_by_name
 
@@ -71,8 +71,8 @@ ELEMENT_SHARE = 0.8
 # per sensor family: car body (centre and pivots), bogie frames, axle boxes
 DEFAULT_BAND_LIMITS_HZ = {
     **dict.fromkeys(CAR_BODY_CHANNELS, (0.5, 20.0)),
-    **dict.fromkeys(("bogie1_acc", "bogie2_acc", "bogie1_front_acc"), (1.0, 200.0)),
-    **dict.fromkeys(("wheel1_acc", "wheel2_acc", "wheel3_acc", "wheel4_acc"), (2.0, 800.0)),
+    **dict.fromkeys(BOGIE_CHANNELS, (1.0, 200.0)),
+    **dict.fromkeys(AXLE_BOX_CHANNELS, (2.0, 800.0)),
 }
 
 

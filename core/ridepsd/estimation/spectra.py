@@ -35,6 +35,7 @@ import numpy as np
 import scipy.signal
 
 from ridepsd.estimation.records import MeasuredRecord
+from ridepsd.model.channels import CAR_BODY_CHANNELS
 
 __all__ = [
     "SectionOptions",
@@ -49,7 +50,6 @@ __all__ = [
 
 # segment length per channel (m of track): the car body's content lies below ~10 Hz
 # car-body sensors (centre and above the pivots) see the slow car-body modes: longer segments
-CAR_BODY_CHANNELS = ("body_acc", "body_front_acc", "body_rear_acc")
 DEFAULT_SEGMENT_LENGTH_M = dict.fromkeys(CAR_BODY_CHANNELS, 50.0)
 FALLBACK_SEGMENT_LENGTH_M = 25.0
 

@@ -29,6 +29,7 @@ import scipy.fft
 
 from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.records import MeasuredRecord
+from ridepsd.model.channels import AXLE_BOX_CHANNELS, BOGIE_CHANNELS, CAR_BODY_CHANNELS
 from ridepsd.model.spectra import roughness_class, spectrum_by_name
 
 __all__ = ["DEFAULT_NOISE_PSD", "RouteSection", "Truth", "random_route", "synthesize_route"]
@@ -40,9 +41,9 @@ PAD = 32
 # good MEMS car-body sensors, bogie and axle-box piezo accelerometers (the defaults of the
 # generator and the node)
 DEFAULT_NOISE_PSD = {
-    **dict.fromkeys(("body_acc", "body_front_acc", "body_rear_acc"), 1e-7),
-    **dict.fromkeys(("bogie1_acc", "bogie2_acc", "bogie1_front_acc"), 1e-6),
-    **dict.fromkeys(("wheel1_acc", "wheel2_acc", "wheel3_acc", "wheel4_acc"), 1e-4),
+    **dict.fromkeys(CAR_BODY_CHANNELS, 1e-7),
+    **dict.fromkeys(BOGIE_CHANNELS, 1e-6),
+    **dict.fromkeys(AXLE_BOX_CHANNELS, 1e-4),
 }
 
 

@@ -8,7 +8,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CHANNELS", "KINDS", "MEASURABLE_CHANNELS", "PREDICTED_CHANNELS", "Channel", "channel"]
+__all__ = [
+    "AXLE_BOX_CHANNELS",
+    "BOGIE_CHANNELS",
+    "CAR_BODY_CHANNELS",
+    "CHANNELS",
+    "KINDS",
+    "MEASURABLE_CHANNELS",
+    "PREDICTED_CHANNELS",
+    "Channel",
+    "channel",
+]
 
 
 KINDS = ("vehicle", "contact_force", "rail", "sleeper", "ballast")
@@ -98,18 +108,11 @@ def channel(name: str) -> Channel:
         raise ValueError(f"unknown channel {name!r}; allowed: {', '.join(CHANNELS)}") from None
 
 
-# The channels an on-board monitor measures with accelerometers: car body (above its
-# centre and above the bogie pivots), bogie frames (above their centre, and the leading
-# one's end above wheelset 1), axle boxes (vertical, m/s²).
-MEASURABLE_CHANNELS = (
-    "body_acc",
-    "body_front_acc",
-    "body_rear_acc",
-    "bogie1_acc",
-    "bogie2_acc",
-    "bogie1_front_acc",
-    "wheel1_acc",
-    "wheel2_acc",
-    "wheel3_acc",
-    "wheel4_acc",
-)
+# The channels an on-board monitor measures with accelerometers (vertical, m/s²), by
+# sensor family (their Welch segments, bands and noise floors go by family): car body
+# (above its centre and above the bogie pivots), bogie frames (above their centre, and
+# the leading one's end above wheelset 1), axle boxes.
+CAR_BODY_CHANNELS = ("body_acc", "body_front_acc", "body_rear_acc")
+BOGIE_CHANNELS = ("bogie1_acc", "bogie2_acc", "bogie1_front_acc")
+AXLE_BOX_CHANNELS = ("wheel1_acc", "wheel2_acc", "wheel3_acc", "wheel4_acc")
+MEASURABLE_CHANNELS = CAR_BODY_CHANNELS + BOGIE_CHANNELS + AXLE_BOX_CHANNELS
