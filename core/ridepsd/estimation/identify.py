@@ -65,7 +65,8 @@ from ridepsd.estimation.parametric import (
     parameter,
 )
 from ridepsd.estimation.roughness import EstimatorOptions, band_covariance
-from ridepsd.estimation.spectra import CAR_BODY_CHANNELS, SectionOptions
+from ridepsd.estimation.spectra import SectionOptions
+from ridepsd.model.channels import CAR_BODY_CHANNELS
 from ridepsd.model.params import ModelParameters, format_parameters
 from ridepsd.model.vehicle import SPRUNG_MODES, sprung_modes
 from ridepsd.results import pyplot
@@ -773,19 +774,17 @@ def identify_vehicle(
                 f"these channels ({', '.join(vehicle_channels)}): give the known A_v of some "
                 "sections (--reference SECTION:A_V) or add a channel"
             )
-    return _result(
-        problem,
-        x,
-        phi,
-        covariance,
-        change,
-        params,
-        options,
-        iterations,
-        discrepancy,
-        residuals,
+    fit = _Fit(
+        x=x,
+        phi=phi,
+        covariance=covariance,
+        change=change,
+        iterations=iterations,
+        discrepancy=discrepancy,
+        residuals=residuals,
         sensitivity=(long / mu, d[:, :n_x]),
     )
+    return _result(problem, fit, params, options)
 
 
 def _warn_thin(models, channels) -> None:
@@ -809,23 +808,29 @@ def _warn_thin(models, channels) -> None:
             )
 
 
-def _result(
-    problem,
-    x,
-    phi,
-    covariance,
-    change,
-    params,
-    options,
-    iterations,
-    discrepancy,
-    residuals,
-    *,
-    sensitivity,
-):
-    """The :class:`VehicleIdentification`; ``sensitivity``: (d ln mu / d ln theta,
-    d ln mu / dx) of every band at the identified car."""
-    t, d = sensitivity
+@dataclass(frozen=True)
+class _Fit:
+    """What the fit of a reference run found: the log factors ``x`` and log roughness
+    scales ``phi`` of the unknown sections, their ``covariance`` (sandwich, the
+    discrepancy included), each parameter's ``change`` error (log), the Gauss-Newton
+    ``iterations``, the per-channel ``discrepancy`` and the plot's ``residuals``;
+    ``sensitivity``: (d ln mu / d ln theta, d ln mu / dx) of every band at the fit."""
+
+    x: np.ndarray
+    phi: np.ndarray
+    covariance: np.ndarray
+    change: np.ndarray
+    iterations: int
+    discrepancy: dict
+    residuals: dict
+    sensitivity: tuple
+
+
+def _result(problem, fit: _Fit, params, options) -> VehicleIdentification:
+    """The :class:`VehicleIdentification` of ``fit``."""
+    x, phi, covariance, change = fit.x, fit.phi, fit.covariance, fit.change
+    discrepancy, residuals, iterations = fit.discrepancy, fit.residuals, fit.iterations
+    t, d = fit.sensitivity
     keys = problem.keys
     n_x = len(keys)
     z = scipy.stats.norm.ppf(0.5 + options.level / 2)
