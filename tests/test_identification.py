@@ -200,6 +200,40 @@ def test_identified_intervals_hold_the_true_factors_of_random_cars():
     assert np.mean(held) >= 0.8
 
 
+def test_the_model_discrepancy_is_shared_by_sections_at_one_speed():
+    # the score variance the discrepancy causes, against the sums written out: per band,
+    # the two sections at 30 m/s share one error (their score rows add before squaring),
+    # the one at 60 m/s (ln 2 apart in speed, beyond the 0.1 scale) has its own
+    from types import SimpleNamespace
+
+    from ridepsd.estimation.identify import _discrepancy_score_variance
+
+    bands = [SimpleNamespace(centre_hz=1.0), SimpleNamespace(centre_hz=2.0)]
+
+    def model(speed_mps):
+        return SimpleNamespace(
+            section=SimpleNamespace(speed_mps=speed_mps),
+            channels={"body_acc": SimpleNamespace(bands=bands)},
+        )
+
+    problem = SimpleNamespace(
+        models=[model(30.0), model(30.0), model(60.0)],
+        section_of=np.repeat([0, 1, 2], 2),
+        channel_of=np.array(["body_acc"] * 6),
+    )
+    rng = np.random.default_rng(0)
+    scores = [rng.normal(size=(2, 3)) for _ in range(3)]  # (bands, parameters) per section
+    mu = rng.uniform(1.0, 2.0, size=6)
+    tau = 0.2
+    j = _discrepancy_score_variance(problem, scores, mu, {"body_acc": tau})
+    expected = np.zeros((3, 3))
+    for b in range(2):
+        shared = scores[0][b] * tau * mu[b] + scores[1][b] * tau * mu[2 + b]
+        own = scores[2][b] * tau * mu[4 + b]
+        expected += np.outer(shared, shared) + np.outer(own, own)
+    np.testing.assert_allclose(j, expected, rtol=1e-12)
+
+
 def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found):
     # the car body's accelerometer above its centre sees no pitch; the bogies see the
     # body's pitch only through the secondary suspension, too weakly: the inertia is

@@ -39,7 +39,10 @@ bands, and the random-effects variance tau_c² that makes sum e² / (v + tau²) 
 degrees of freedom (Paule-Mandel). Later sections carry tau_c² in every band
 (:attr:`~ridepsd.estimation.roughness.EstimatorOptions.discrepancy`): their intervals,
 class probabilities and vehicle tests. Assumed: the model error of a band is the same
-kind of error at every speed and section (exchangeable), independent between bands.
+kind of error at every speed (exchangeable), independent between bands. In the
+parameters' covariance it is persistent: the same in every reference section at one
+speed, fading out over a tenth in ln speed (:data:`DISCREPANCY_SPEED_SCALE`), so that
+a longer run at the same speeds does not average it away.
 """
 
 from __future__ import annotations
@@ -99,6 +102,11 @@ IDENTIFICATION_SECTIONS = SectionOptions(
     section_length_m=400.0,
     segment_length_m=dict.fromkeys(CAR_BODY_CHANNELS, 100.0),
 )
+
+
+# speeds whose model errors are taken as related: the discrepancy of a band is the same
+# in sections at one speed and unrelated beyond a factor exp(0.1) = 1.105 in speed
+DISCREPANCY_SPEED_SCALE = 0.1
 
 
 class IdentificationError(ValueError):
@@ -578,7 +586,8 @@ def _fit(problem: _Problem, options: IdentifyOptions):
 def _sandwich(problem: _Problem, x, phi, precision, d, discrepancy=None):
     """(H + P)^-1 (J + P) (H + P)^-1 over (x, phi) and each parameter's error with the
     others held; ``d``: d ln mu / d (x, phi) there (:meth:`_Problem.derivatives`);
-    ``discrepancy`` ({channel: tau}) adds to the bands' variance."""
+    ``discrepancy`` ({channel: tau}) adds to the score's variance as a persistent error
+    (:func:`_discrepancy_score_variance`)."""
     n_x = x.size
     mu, _ = problem.evaluate(x, phi)
     w = 0.5 * problem.dof
@@ -586,13 +595,17 @@ def _sandwich(problem: _Problem, x, phi, precision, d, discrepancy=None):
     j = np.zeros_like(h)
     factors = dict(zip(problem.keys, np.exp(x), strict=True))
     thetas = problem.thetas(phi)
+    scores = []
     for s, model in enumerate(problem.models):
         inside = problem.section_of == s
         expected = model.expected(thetas[s], factors)
         mu_s = {n: e[0] for n, e in expected.items()}
-        sigma = section_covariance(model, thetas[s], mu_s, discrepancy)
+        sigma = section_covariance(model, thetas[s], mu_s)
         g = d[inside] * (w[inside] / mu[inside])[:, None]
         j += g.T @ sigma @ g
+        scores.append(g)
+    if discrepancy:
+        j += _discrepancy_score_variance(problem, scores, mu, discrepancy)
     prior = np.zeros_like(h)
     prior[np.arange(n_x), np.arange(n_x)] = precision
     inverse = np.linalg.pinv(h + prior)
@@ -602,6 +615,30 @@ def _sandwich(problem: _Problem, x, phi, precision, d, discrepancy=None):
     diagonal = np.diag(h)[:n_x]
     change = np.sqrt(np.diag(j)[:n_x]) / np.where(diagonal > 0, diagonal, np.nan)
     return covariance, change
+
+
+def _discrepancy_score_variance(problem: _Problem, scores, mu, discrepancy) -> np.ndarray:
+    """Variance of the score that the model's discrepancy causes: tau_c mu_b in every band,
+    independent between bands and channels but persistent between sections, correlated
+    by their speeds' closeness rho = max(0, 1 - |ln(v / v')| / DISCREPANCY_SPEED_SCALE)
+    (one speed: the same error in every section; the model errs by frequency and speed,
+    not by the stretch of track). ``scores``: per section d score / d P of its bands."""
+    tau = np.array([discrepancy.get(str(n), 0.0) for n in problem.channel_of])
+    rows: dict[tuple, list] = {}
+    for s, (model, g) in enumerate(zip(problem.models, scores, strict=True)):
+        inside = np.flatnonzero(problem.section_of == s)
+        keys = [(n, round(b.centre_hz, 6)) for n, c in model.channels.items() for b in c.bands]
+        speed = np.log(model.section.speed_mps)
+        for key, k, row in zip(keys, inside, g, strict=True):
+            rows.setdefault(key, []).append((speed, row * tau[k] * mu[k]))
+    j = np.zeros((scores[0].shape[1],) * 2)
+    for members in rows.values():
+        speeds = np.array([m[0] for m in members])
+        r = np.array([m[1] for m in members])
+        apart = np.abs(speeds[:, None] - speeds[None, :])
+        rho = np.clip(1.0 - apart / DISCREPANCY_SPEED_SCALE, 0.0, 1.0)
+        j += r.T @ rho @ r
+    return j
 
 
 def _estimate(name, label, value, base, se_log, z, identifiable) -> Estimate:
