@@ -9,15 +9,16 @@ Per vehicle (every vehicle parameter uniform within +-20 % of nominal, seeded):
    true car's own model (the yardstick: what knowing the car exactly gives), and the
    identified vehicle with its discrepancy and fault reference;
 3. with ``--faults``, the same route driven with each fault, estimated with the
-   identified vehicle: flags per 1 km window, the element named, its factor's interval,
-   the roughness bias.
+   identified vehicle: flags per 1 km window (``--fault-window`` sections of 200 m), the
+   element named, its factor's interval, the roughness bias.
 
 Records are synthesised through the moving model (harmonic solver) of the true
 vehicle; the estimator uses the moving model of the identified one. Prints a JSON
 summary (per speed band: interval coverage, bias in dB, flags) and writes it to --out.
 
     python scripts/learned_vehicle_validation.py --vehicles 4 --sections 120 \
-        [--channels body_acc,bogie1_acc] [--faults] [--out out/learned_vehicle.json]
+        [--channels body_acc,bogie1_acc] [--faults] [--fault-window 5] [--fault-sections 40]
+        [--out out/learned_vehicle.json]
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def route(n_sections: int, seed: int) -> list[RouteSection]:
     return out
 
 
-def scores(estimates, truth, fault_truth=None) -> dict:
+def scores(estimates, truth, fault_truth=None, window=5) -> dict:
     rows = {}
     for name, (lo, hi) in SPEED_BANDS.items():
         inside, error, flags, n = [], [], [], 0
@@ -94,7 +95,7 @@ def scores(estimates, truth, fault_truth=None) -> dict:
     }
     if fault_truth is not None:
         key, factor = fault_truth
-        windows = [e for e in estimates if e.fault_sections >= 5]
+        windows = [e for e in estimates if e.fault_sections >= window]
         flagged = [e for e in windows if e.fault]
         named = [e for e in flagged if e.diagnosis is not None and e.diagnosis.element == key]
         holds = [e for e in named if e.diagnosis.low <= factor <= e.diagnosis.high]
@@ -137,7 +138,7 @@ def synthesize(car, channels, sections, seed):
 
 def one_vehicle(seed, args, base, base_gains, channels):
     noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
-    estimator = EstimatorOptions(noise_psd=noise)
+    estimator = EstimatorOptions(noise_psd=noise, fault_window=args.fault_window)
     factors = random_vehicle(seed)
     car = apply_factors(base, factors)
     record, truth = reference_run(
@@ -193,7 +194,7 @@ def one_vehicle(seed, args, base, base_gains, channels):
         run = estimate_sections(
             section_spectra(record), learned_gains, learned, options=learned_options
         )
-        out[name] = scores(run.sections, truth, fault_truth=(key, factor))
+        out[name] = scores(run.sections, truth, fault_truth=(key, factor), window=args.fault_window)
     return out
 
 
@@ -209,6 +210,9 @@ def main():
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--sections", type=int, default=120)
     parser.add_argument("--fault-sections", type=int, default=40)
+    parser.add_argument(
+        "--fault-window", type=int, default=EstimatorOptions().fault_window, help="sections"
+    )
     parser.add_argument("--channels", default="body_acc,bogie1_acc,wheel1_acc")
     parser.add_argument("--faults", action="store_true")
     parser.add_argument("--out", default="out/learned_vehicle.json")
