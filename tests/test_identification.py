@@ -244,6 +244,28 @@ def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found):
     assert "body_front_acc" in said  # and names the sensor that would see it
 
 
+def test_a_run_at_speeds_where_the_bogie_spacing_cancels_the_body_bounce_says_so(car):
+    # the bogies are 18 m apart: this car's body bounce near 0.91 Hz gets the mean of two
+    # inputs 1.62 s apart at 40 km/h and 0.59 s apart at 110 km/h, nearly in antiphase
+    # (cos² 0.01 and 0.01); the run is told at which speed it would be excited fully
+    # (f x 18 m = v: about 59 km/h)
+    import re
+
+    record, truth = _reference_record(car, speeds_kmh=(40.0, 110.0))
+    found = _identify(record, truth)
+    assert not found.modes["body_bounce"][1].identifiable
+    (said,) = [m for m in found.messages if m.startswith("car-body bounce")]
+    assert "hardly excited" in said
+    advised = float(re.search(r"a stretch at (\d+)", said).group(1))
+    assert 50 <= advised <= 70  # the bounce's frequency known to +-15 %
+
+
+def test_a_run_that_excites_every_mode_gives_no_speed_advice(found):
+    # at 60, 120 and 200 km/h this car's body bounce gets 1.00, 0.00 and 0.36 of the
+    # input (0.62 time-weighted), its pitch and the bogie's modes 0.39-0.62: above 0.25
+    assert not [m for m in found.messages if "hardly excited" in m]
+
+
 def test_sensors_above_a_pivot_and_a_wheelset_make_both_pitch_inertias_identifiable(car):
     # the car body above the leading pivot and the bogie frame above wheelset 1 see the
     # pitches the centre sensors cannot: both inertias reported identifiable, their 95 %

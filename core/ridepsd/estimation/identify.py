@@ -71,7 +71,7 @@ from ridepsd.estimation.roughness import EstimatorOptions, band_covariance
 from ridepsd.estimation.spectra import SectionOptions
 from ridepsd.model.channels import CAR_BODY_CHANNELS
 from ridepsd.model.params import ModelParameters, format_parameters
-from ridepsd.model.vehicle import SPRUNG_MODES, sprung_modes
+from ridepsd.model.vehicle import SPRUNG_MODES, exciting_speeds, mode_excitation, sprung_modes
 from ridepsd.results import pyplot
 
 __all__ = [
@@ -107,6 +107,10 @@ IDENTIFICATION_SECTIONS = SectionOptions(
 # speeds whose model errors are taken as related: the discrepancy of a band is the same
 # in sections at one speed and unrelated beyond a factor exp(0.1) = 1.105 in speed
 DISCREPANCY_SPEED_SCALE = 0.1
+# a sprung mode reached by less than this share of the irregularity over the run (time-
+# weighted, the wheelbase filtering of model.vehicle.mode_excitation) is named with the
+# speeds that would excite it when the run does not identify it
+EXCITATION_FLOOR = 0.25
 
 
 class IdentificationError(ValueError):
@@ -679,6 +683,34 @@ def _hint(key: str, models) -> str:
     return f" ({hint})" if sensors and not seen & set(sensors) else ""
 
 
+def _excitation_hint(mode: str, frequency_hz: float, vehicle, models) -> list[str]:
+    """A line saying that the run's speeds hardly excite ``mode`` (its time-weighted
+    :func:`~ridepsd.model.vehicle.mode_excitation` below :data:`EXCITATION_FLOOR`) and
+    at which speeds it would be excited fully; none when they excite it."""
+    speeds = np.array([m.section.speed_mps for m in models])
+    seconds = np.array([(m.section.end_m - m.section.start_m) for m in models]) / speeds
+    share = float(np.sum(seconds * mode_excitation(vehicle, mode, frequency_hz, speeds)))
+    share /= float(np.sum(seconds))
+    if share >= EXCITATION_FLOOR:
+        return []
+    body = mode.startswith("body")
+    supports = (
+        f"the bogies {vehicle.bogie_spacing_m:g} m apart"
+        if body
+        else f"the wheelsets {vehicle.wheelset_spacing_m:g} m apart"
+    )
+    label = ("car-body " if body else "bogie ") + mode.split("_")[1]
+    run = ", ".join(f"{v:.0f}" for v in sorted({round(v * 3.6) for v in speeds}))
+    better = exciting_speeds(vehicle, mode, frequency_hz, float(speeds.max()))
+    *faster, slowest = [f"{v * 3.6:.0f}" for v in better]  # three speeds
+    advice = f"{', '.join(faster)} or {slowest}"
+    return [
+        f"{label} ({frequency_hz:.2f} Hz) hardly excited at this run's speeds ({run} km/h: "
+        f"{100 * share:.0f} % of the irregularity reaches it, {supports} cancel it); a "
+        f"stretch at {advice} km/h would excite it fully"
+    ]
+
+
 def _sensors(models) -> str:
     ranges: dict[str, list[float]] = {}
     for model in models:
@@ -941,6 +973,8 @@ def _result(problem, fit: _Fit, params, options) -> VehicleIdentification:
                 )
             )
         modes[name] = tuple(pair)
+        if not (pair[0].identifiable and pair[1].identifiable):
+            messages += _excitation_hint(name, pair[0].value, params.vehicle, problem.models)
     thetas = np.array(problem.thetas(phi), dtype=float)
     return VehicleIdentification(
         base=params,

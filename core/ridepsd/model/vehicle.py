@@ -31,6 +31,8 @@ __all__ = [
     "SPRUNG_MODES",
     "WHEEL_DOFS",
     "VehicleMatrices",
+    "exciting_speeds",
+    "mode_excitation",
     "sprung_modes",
     "vehicle_channel_weights",
     "vehicle_matrices",
@@ -178,3 +180,68 @@ def sprung_modes(vehicle: VehicleParameters) -> dict[str, tuple[float, float]]:
         zeta = float(phi @ c @ phi) / (2.0 * w) if w > 0 else float("inf")
         candidates[name].append((w / (2 * np.pi), zeta))
     return {name: min(found) for name, found in candidates.items()}
+
+
+def _supports(vehicle: VehicleParameters, mode: str) -> tuple[float, bool]:
+    """(distance between the two supports that drive ``mode``, m; whether it is a pitch)."""
+    if mode not in _MODE_DOFS:
+        raise ValueError(f"unknown mode {mode!r}; known: {', '.join(SPRUNG_MODES)}")
+    spacing = vehicle.bogie_spacing_m if mode.startswith("body") else vehicle.wheelset_spacing_m
+    return spacing, mode.endswith("pitch")
+
+
+def mode_excitation(vehicle: VehicleParameters, mode: str, frequency_hz, speed_mps) -> np.ndarray:
+    """Share of the irregularity's power that reaches a sprung mode through the
+    wheelbase filtering, 0..1.
+
+    A bounce mode is driven by the mean of its two supports' inputs, a pitch mode by their
+    difference: the car body's by the bogies (``bogie_spacing_m`` = 2 l_c apart), a
+    bogie's by its wheelsets (``wheelset_spacing_m`` = 2 l_t), one irregularity reaching
+    the second support d / v later (eq. 13). So the share is cos²(pi f d / v) for a
+    bounce and sin²(pi f d / v) for a pitch: a speed at which it is near 0 tells the
+    data nothing about that mode.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters
+    mode : str
+        One of :data:`SPRUNG_MODES`.
+    frequency_hz, speed_mps : float or array_like
+        Broadcast against each other.
+
+    Examples
+    --------
+    >>> from ridepsd import default_parameters
+    >>> vehicle = default_parameters().vehicle  # bogies 18 m apart, body bounce 0.93 Hz
+    >>> [round(float(mode_excitation(vehicle, "body_bounce", 0.93, v / 3.6)), 2)
+    ...  for v in (40, 60, 110)]
+    [0.0, 1.0, 0.02]
+    """
+    spacing, pitch = _supports(vehicle, mode)
+    phase = np.pi * np.asarray(frequency_hz, dtype=float) * spacing / np.asarray(speed_mps)
+    return np.sin(phase) ** 2 if pitch else np.cos(phase) ** 2
+
+
+def exciting_speeds(
+    vehicle: VehicleParameters, mode: str, frequency_hz: float, max_speed_mps: float
+) -> np.ndarray:
+    """The three fastest speeds (m/s, up to ``max_speed_mps``) at which a sprung mode at
+    ``frequency_hz`` is fully excited (:func:`mode_excitation` = 1): f d / v = k for a
+    bounce, k + 1/2 for a pitch (k = 1, 2, ... and 0 for a pitch).
+
+    Examples
+    --------
+    >>> from ridepsd import default_parameters
+    >>> vehicle = default_parameters().vehicle
+    >>> [round(float(v) * 3.6) for v in exciting_speeds(vehicle, "body_bounce", 0.93, 40.0)]
+    [60, 30, 20]
+    """
+    spacing, pitch = _supports(vehicle, mode)
+    out = []
+    k = 0.5 if pitch else 1.0
+    while len(out) < 3:
+        v = frequency_hz * spacing / k
+        if v <= max_speed_mps:
+            out.append(v)
+        k += 1.0
+    return np.array(out)
