@@ -176,6 +176,39 @@ def test_bag_play_and_record_on_the_ros_graph(tmp_path, monkeypatch):
     assert len(recorded) == count and {m[0] for m in recorded} == {"/speed"}
 
 
+def test_a_shutdown_just_before_a_live_verbs_spin_ends_it_quietly(monkeypatch):
+    # Ctrl-C: rclpy's signal handler shuts the context down, and a spin that began just
+    # before then fails to build its wait set (an RCLError, not ExternalShutdown); the
+    # verb's own finally (closing the bag) still runs and the block ends without error
+    pytest.importorskip("rclpy")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")  # this process only
+    import rclpy
+
+    from ridepsd_ros.bag_verbs.live import ros_graph
+
+    closed = []
+    with ros_graph([]) as executor:
+        try:
+            rclpy.shutdown()  # what the SIGINT handler does
+            executor.spin_once(timeout_sec=0.01)
+        finally:
+            closed.append(True)
+    assert closed == [True] and not rclpy.ok()
+
+
+def test_an_rcl_error_while_the_graph_is_up_is_not_swallowed(monkeypatch):
+    pytest.importorskip("rclpy")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    from ridepsd_ros.bag_verbs.live import ros_graph
+
+    with pytest.raises(rclpy_implementation.RCLError), ros_graph([]):
+        raise rclpy_implementation.RCLError("a real failure")
+    assert not rclpy.ok()  # and the graph is shut down all the same
+
+
 # ---- validators ------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("build", "says"),

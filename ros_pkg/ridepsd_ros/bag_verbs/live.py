@@ -13,6 +13,7 @@ def ros_graph(ros_args: list[str]):
     shutdown ends the block quietly (the verb's own ``finally`` still runs)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation
 
     rclpy.init(args=["ridepsd-bag", *ros_args])
     executor = SingleThreadedExecutor()
@@ -20,6 +21,11 @@ def ros_graph(ros_args: list[str]):
         yield executor
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except rclpy_implementation.RCLError:
+        # Ctrl-C shuts the context down from rclpy's signal handler: a spin that began
+        # between the verb's rclpy.ok() and that moment finds the context invalid
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown()
         if rclpy.ok():
