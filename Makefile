@@ -8,6 +8,8 @@ PIP_INSTALL := $(BIN)/python -m pip install --quiet --disable-pip-version-check 
 STAMP := $(VENV)/.installed
 OUT ?= out
 # the demo's car: every vehicle parameter off its drawing (none beyond 15 %)
+# its reference run at 40, 60, 200 km/h: 60 km/h excites the car body's bounce, which the
+# bogie spacing cancels at 40 and 110 km/h (docs/estimation.md)
 CAR := body_mass=1.08,body_pitch_inertia=0.92,bogie_mass=0.95,bogie_pitch_inertia=1.06,wheelset_mass=1.04,secondary_stiffness=1.1,secondary_damping=0.85,primary_stiffness=0.9,primary_damping=1.15
 
 .PHONY: demo test test-slow lint clean
@@ -40,7 +42,7 @@ demo: $(STAMP)
 	rm -rf $(OUT)/car $(OUT)/reference $(OUT)/degrading $(OUT)/degrading.estimate
 	$(BIN)/ridepsd synthesize --out $(OUT)/reference --vehicle-factors $(CAR) \
 		--channels body_acc,body_front_acc,bogie1_acc,bogie1_front_acc,wheel1_acc \
-		--speeds-kmh 40,110,200 --sections-per-speed 2 --section-length-m 400 \
+		--speeds-kmh 40,60,200 --sections-per-speed 2 --section-length-m 400 \
 		--thetas 1.2,0.5,2,0.8,1.5,0.6 --seed 3
 	$(BIN)/ridepsd identify $(OUT)/reference/record.csv --out $(OUT)/car \
 		--reference 0:0.64512 --reference 1:0.2688 --reference 2:1.0752 \
