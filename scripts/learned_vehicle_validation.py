@@ -2,8 +2,9 @@
 
 Per vehicle (every vehicle parameter uniform within +-20 % of nominal, seeded):
 
-1. a reference run (2.4 km at 40, 110, 200 km/h, roughness known) identified against the
-   nominal moving model (:func:`ridepsd.estimation.identify.identify_vehicle`);
+1. a reference run (2.4 km at 40, 110, 200 km/h unless ``--reference-speeds-kmh``,
+   roughness known) identified against the nominal moving model
+   (:func:`ridepsd.estimation.identify.identify_vehicle`);
 2. a healthy route (stretches at 40-300 km/h, the roughness changing every 200 m
    between FRA classes 6 and 3) estimated three ways: the nominal model as today, the
    true car's own model (the yardstick: what knowing the car exactly gives), and the
@@ -17,7 +18,8 @@ vehicle; the estimator uses the moving model of the identified one. Prints a JSO
 summary (per speed band: interval coverage, bias in dB, flags) and writes it to --out.
 
     python scripts/learned_vehicle_validation.py --vehicles 4 --sections 120 \
-        [--channels body_acc,bogie1_acc] [--faults] [--fault-window 5] [--fault-sections 40]
+        [--channels body_acc,bogie1_acc] [--reference-speeds-kmh 40,110,200] [--faults]
+        [--fault-window 5] [--fault-sections 40]
         [--out out/learned_vehicle.json]
 """
 
@@ -145,7 +147,7 @@ def one_vehicle(seed, args, base, base_gains, channels):
         car,
         channels,
         length_m=2400.0,
-        speeds_kmh=REFERENCE_SPEEDS_KMH,
+        speeds_kmh=args.reference_speeds_kmh,
         seed=seed,
         roughness_seed=500 + seed,
     )
@@ -214,10 +216,12 @@ def main():
         "--fault-window", type=int, default=EstimatorOptions().fault_window, help="sections"
     )
     parser.add_argument("--channels", default="body_acc,bogie1_acc,wheel1_acc")
+    parser.add_argument("--reference-speeds-kmh", default=",".join(map(str, REFERENCE_SPEEDS_KMH)))
     parser.add_argument("--faults", action="store_true")
     parser.add_argument("--out", default="out/learned_vehicle.json")
     args = parser.parse_args()
     channels = tuple(args.channels.split(","))
+    args.reference_speeds_kmh = [float(v) for v in args.reference_speeds_kmh.split(",")]
     base = monitor_parameters()
     base_gains = moving_gains(base)
     rows = []
