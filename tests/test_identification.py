@@ -249,10 +249,29 @@ def test_a_run_at_speeds_where_the_bogie_spacing_cancels_the_body_bounce_says_so
     # inputs 1.62 s apart at 40 km/h and 0.59 s apart at 110 km/h, nearly in antiphase
     # (cos² 0.01 and 0.01); the run is told at which speed it would be excited fully
     # (f x 18 m = v: about 59 km/h)
+    # (the fixed-vehicle model on both sides: the wheelbase filtering is the same in it,
+    # and the speeds' solves are 0.2 s instead of a few s)
     import re
 
-    record, truth = _reference_record(car, speeds_kmh=(40.0, 110.0))
-    found = _identify(record, truth)
+    from ridepsd.estimation.models import fixed_gains
+
+    route = [RouteSection(v / 3.6, t) for v in (40.0, 110.0) for t in REFERENCE_THETAS[:2]]
+    record, truth = synthesize_route(
+        route,
+        fixed_gains(car),
+        channels=CHANNELS,
+        noise_psd=NOISE,
+        section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
+        seed=3,
+    )
+    base = monitor_parameters()
+    found = identify_vehicle(
+        section_spectra(record, IDENTIFICATION_SECTIONS),
+        fixed_gains(base),
+        base,
+        thetas=truth.theta,
+        estimator=ESTIMATOR,
+    )
     assert not found.modes["body_bounce"][1].identifiable
     (said,) = [m for m in found.messages if m.startswith("car-body bounce")]
     assert "hardly excited" in said
