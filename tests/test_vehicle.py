@@ -102,3 +102,28 @@ def test_sprung_modes_match_the_closed_forms_of_their_limits():
     assert f == pytest.approx(w / (2 * np.pi), rel=1e-9)
     zeta_exact = 2 * v.primary_damping_ns_per_m * l_t**2 / (2 * w * v.bogie_pitch_inertia_kgm2)
     assert zeta == pytest.approx(zeta_exact, rel=1e-9)
+
+
+def test_the_body_centre_response_follows_the_wheelbase_filtering_of_mode_excitation(params):
+    # another computation: the coupled vehicle-track solver's body-centre acceleration at
+    # two speeds. By the vehicle's fore-aft symmetry every wheel reaches the body's bounce
+    # alike, so |H(v)|² / |H(v0)|² is the ratio of |sum_i e_i|² / 16 = cos²(pi f 2 l_t / v)
+    # cos²(pi f 2 l_c / v), the two bounce shares of mode_excitation (their product);
+    # 1e-4: the wheels stand at different places in their sleeper bays, so the track
+    # under each differs a little and the symmetry is not exact (measured 4.7e-5)
+    from ridepsd.model.vehicle import mode_excitation
+    from ridepsd.solvers.fixed import fixed_transfer_functions
+
+    f = np.array([0.7, 0.93, 1.3, 4.0])
+    v = params.vehicle
+
+    def share(speed):
+        body = mode_excitation(v, "body_bounce", f, speed)
+        bogie = mode_excitation(v, "bogie_bounce", f, speed)
+        return body * bogie
+
+    speeds = (40 / 3.6, 60 / 3.6, 110 / 3.6)
+    h = {s: np.abs(fixed_transfer_functions(params, s, f)["body_acc"]) ** 2 for s in speeds}
+    for s in speeds[1:]:
+        np.testing.assert_allclose(h[s] / h[speeds[0]], share(s) / share(speeds[0]), rtol=1e-4)
+    assert h[60 / 3.6][1] > 100 * h[40 / 3.6][1]  # the bounce at 0.93 Hz: 60 km/h, not 40
