@@ -34,6 +34,10 @@ RANGES_HZ = ((0.5, 2.0), (2.0, 6.0), (6.0, 20.0))
 PAIRS = (("body_acc", "bogie1_acc"), ("bogie1_acc", "wheel1_acc"))
 
 
+def rms(values) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", default="tests/data/physics_mismatched/reference")
@@ -72,9 +76,6 @@ def main():
             chosen = [e for f, e in items if lo <= f < hi]
             if not chosen:
                 continue
-
-            def rms(values):
-                return float(np.sqrt(np.mean(np.square(values))))
 
             entry = {"speed_kmh": speed, "range_hz": [lo, hi], "bands": len(chosen)}
             for c in CHANNELS:

@@ -47,7 +47,9 @@ REFERENCE_THETAS = (1.2, 0.5, 2.0, 0.8, 1.5, 0.6)  # A_v / fra4's, per 400 m
 ROUTE_THETAS = (0.5, 1.2, 0.15, 0.8, 0.3, 1.0, 0.09, 0.6)  # between classes 6 and 3
 
 
-def _reference_record(car, channels=CHANNELS, speeds_kmh=(60.0, 120.0, 200.0), seed=3):
+def _reference_record(
+    car, channels=CHANNELS, speeds_kmh=(60.0, 120.0, 200.0), seed=3, gains=moving_gains
+):
     route = [
         RouteSection(v / 3.6, REFERENCE_THETAS[(2 * i + k) % len(REFERENCE_THETAS)])
         for i, v in enumerate(speeds_kmh)
@@ -55,7 +57,7 @@ def _reference_record(car, channels=CHANNELS, speeds_kmh=(60.0, 120.0, 200.0), s
     ]
     return synthesize_route(
         route,
-        moving_gains(car),
+        gains(car),
         channels=channels,
         noise_psd={c: DEFAULT_NOISE_PSD[c] for c in channels},
         section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
@@ -71,12 +73,12 @@ def _route(n_per_speed=8, speeds_kmh=(80.0, 160.0, 250.0)):
     ]
 
 
-def _identify(record, truth, channels=CHANNELS, **kwargs):
+def _identify(record, truth, channels=CHANNELS, gains=moving_gains, **kwargs):
     estimator = EstimatorOptions(noise_psd={c: DEFAULT_NOISE_PSD[c] for c in channels})
     base = monitor_parameters()
     return identify_vehicle(
         section_spectra(record, IDENTIFICATION_SECTIONS),
-        moving_gains(base),
+        gains(base),
         base,
         thetas=truth.theta,
         estimator=estimator,
@@ -255,23 +257,8 @@ def test_a_run_at_speeds_where_the_bogie_spacing_cancels_the_body_bounce_says_so
 
     from ridepsd.estimation.models import fixed_gains
 
-    route = [RouteSection(v / 3.6, t) for v in (40.0, 110.0) for t in REFERENCE_THETAS[:2]]
-    record, truth = synthesize_route(
-        route,
-        fixed_gains(car),
-        channels=CHANNELS,
-        noise_psd=NOISE,
-        section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
-        seed=3,
-    )
-    base = monitor_parameters()
-    found = identify_vehicle(
-        section_spectra(record, IDENTIFICATION_SECTIONS),
-        fixed_gains(base),
-        base,
-        thetas=truth.theta,
-        estimator=ESTIMATOR,
-    )
+    record, truth = _reference_record(car, speeds_kmh=(40.0, 110.0), gains=fixed_gains)
+    found = _identify(record, truth, gains=fixed_gains)
     assert not found.modes["body_bounce"][1].identifiable
     (said,) = [m for m in found.messages if m.startswith("car-body bounce")]
     assert "hardly excited" in said
