@@ -20,7 +20,13 @@ import pytest
 from ridepsd import monitor_parameters
 from ridepsd.app.cli import main
 from ridepsd.errors import IdentificationWarning
-from ridepsd.estimation.diagnosis import VehicleReference, learned_options
+from ridepsd.estimation.diagnosis import (
+    _ZERO,
+    GRID,
+    VehicleReference,
+    _persistent_variance,
+    learned_options,
+)
 from ridepsd.estimation.identify import (
     IDENTIFICATION_SECTIONS,
     IdentificationError,
@@ -550,8 +556,8 @@ def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, l
     # carry), the score differenced along the grid at that roughness. The evidence
     # carries the reference's relative covariance instead; a band's relative spread
     # depends on the roughness only through the mix of its long- and short-wave parts
-    # (here the profiled roughness moves by 20 %, the two J by 0.03 %): 1 %.
-    from ridepsd.estimation.diagnosis import GRID
+    # (here the profiled roughness moves by 20 %, the two J by 0.03 %): 1 %. One section
+    # alone: its discrepancy adds as the bands' own variance.
     from ridepsd.estimation.identify import section_covariance
 
     gains, params, options = learned
@@ -573,12 +579,42 @@ def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, l
     means = dict(zip(evidence.model.channels, np.split(mu[1], sizes), strict=True))
     g = w / mu[1] * d
     direct = g @ section_covariance(evidence.model, theta, means, options.discrepancy) @ g
-    assert evidence.score_variance[i, k] == pytest.approx(direct, rel=0.01)
+    one_section = evidence.score_variance + _persistent_variance([evidence])
+    assert one_section[i, k] == pytest.approx(direct, rel=0.01)
     # and it is not the reference's (18 % apart here): the error is taken where the
     # window's estimate is
-    assert evidence.score_variance[i, k] != pytest.approx(
-        evidence.score_variance[i, int(np.flatnonzero(GRID == 0.0)[0])], rel=0.05
-    )
+    assert one_section[i, k] != pytest.approx(one_section[i, _ZERO], rel=0.05)
+
+
+def test_the_model_discrepancy_is_shared_by_a_windows_sections_at_one_speed():
+    # per band, the two sections at 30 m/s share one discrepancy (their scores add
+    # before squaring), the one at 60 m/s (ln 2 apart, beyond the 0.1 scale) has its own;
+    # a band only one section has adds its square
+    from ridepsd.estimation.diagnosis import SectionEvidence
+
+    rng = np.random.default_rng(1)
+    ones = np.ones((1, GRID.size))
+
+    def section(speed_mps, keys):
+        return SectionEvidence(
+            ones,
+            ones,
+            ones,
+            np.zeros((1, GRID.size)),
+            model=None,
+            discrepancy_scores=rng.normal(size=(1, GRID.size, len(keys))),
+            band_keys=keys,
+            speed_mps=speed_mps,
+        )
+
+    both = (("body_acc", 1.0), ("bogie1_acc", 2.0))
+    window = [section(30.0, both), section(30.0, both), section(60.0, (*both, ("body_acc", 3.0)))]
+    r = [e.discrepancy_scores[0] for e in window]  # (grid, bands)
+    expected = np.zeros(GRID.size)
+    for b in range(2):
+        expected += (r[0][:, b] + r[1][:, b]) ** 2 + r[2][:, b] ** 2
+    expected += r[2][:, 2] ** 2
+    np.testing.assert_allclose(_persistent_variance(window)[0], expected, rtol=1e-12)
 
 
 def test_a_large_change_carries_the_other_parameters_errors(found):
@@ -592,7 +628,7 @@ def test_a_large_change_carries_the_other_parameters_errors(found):
 
 
 def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference():
-    from ridepsd.estimation.diagnosis import GRID, SectionEvidence
+    from ridepsd.estimation.diagnosis import SectionEvidence
 
     reference = VehicleReference(
         se_log={"primary_damping": 0.01},

@@ -13,7 +13,10 @@ profiled out (its own best theta; :class:`SectionEvidence`). Over a window of se
 - **error**: the likelihood counts the channels' shared randomness several times (one
   irregularity drives them all), so its curvature H is corrected by the sandwich ratio
   J / H at the window's estimate (J the score's variance with the bands' covariance, as
-  in identification): var x_e = (J / H)(x_e) / h(x_e), h the profile's curvature there; plus
+  in identification; the model discrepancy in it persistent between the window's
+  sections at one speed, :func:`~ridepsd.estimation.identify.discrepancy_correlation`,
+  so that a longer window does not average it away): var x_e = (J / H)(x_e) / h(x_e),
+  h the profile's curvature there; plus
   the reference's own error (its identified standard error with the rest of the car held,
   the prior's when it was not identified) and kappa_e |x_e|, what the other parameters'
   errors do to a change that large (``VehicleReference.bend_se``);
@@ -38,7 +41,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.stats
 
-from ridepsd.estimation.identify import CHANNEL_NAMES, carry_identification, section_covariance
+from ridepsd.estimation.identify import (
+    CHANNEL_NAMES,
+    carry_identification,
+    discrepancy_correlation,
+    section_covariance,
+)
 from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
 
 __all__ = [
@@ -67,9 +75,17 @@ class SectionEvidence:
     thetas : ndarray (n_elements, n_grid)
         That roughness scale at each grid factor.
     information, score_variance : ndarray (n_elements, n_grid)
-        H and J of the profiled score at each grid factor.
+        H and J of the profiled score at each grid factor, J from the section's own
+        randomness (the bands' sampling covariance).
     model : SectionModel
         The section's bands as functions of the factors (for the roughness under a fault).
+    discrepancy_scores : ndarray (n_elements, n_grid, n_bands) or None
+        Each band's score times its relative model discrepancy tau: what the
+        discrepancy, shared with the other sections at this speed, adds to J.
+    band_keys : tuple of (str, float)
+        (channel, centre Hz) of each band: the discrepancy's identity across sections.
+    speed_mps : float
+        The section's speed.
     """
 
     profile: np.ndarray
@@ -77,6 +93,9 @@ class SectionEvidence:
     information: np.ndarray
     score_variance: np.ndarray
     model: SectionModel = field(repr=False, compare=False)
+    discrepancy_scores: np.ndarray | None = field(default=None, repr=False, compare=False)
+    band_keys: tuple = ()
+    speed_mps: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -219,11 +238,29 @@ class VehicleReference:
         t0 = theta[0, _ZERO]
         mu0 = t0 * a[0, _ZERO] + c[0, _ZERO]
         mu_dict = dict(zip(model.channels, np.split(mu0, np.cumsum(sizes)[:-1]), strict=True))
-        # the bands' relative covariance (a band's spread scales with its mean), with the
-        # model discrepancy the bands' dof already carry
-        relative = section_covariance(model, t0, mu_dict, options.discrepancy) / np.outer(mu0, mu0)
-        h, j = _sandwich(0.5 * dof, theta, a, c, relative)
-        return SectionEvidence(profile, theta, h, j, model)
+        # the bands' relative sampling covariance (a band's spread scales with its mean);
+        # the model discrepancy persists between sections and is added per window
+        relative = section_covariance(model, t0, mu_dict) / np.outer(mu0, mu0)
+        h, j, s = _sandwich(0.5 * dof, theta, a, c, relative)
+        tau = np.concatenate(
+            [
+                np.full(ch.measured.size, options.discrepancy.get(n, 0.0))
+                for n, ch in model.channels.items()
+            ]
+        )
+        keys = tuple(
+            (n, round(b.centre_hz, 6)) for n, ch in model.channels.items() for b in ch.bands
+        )
+        return SectionEvidence(
+            profile,
+            theta,
+            h,
+            j,
+            model,
+            discrepancy_scores=s * tau if np.any(tau > 0) else None,
+            band_keys=keys,
+            speed_mps=float(section.speed_mps),
+        )
 
     def diagnose(self, window: list, false_alarm: float) -> FaultDiagnosis | None:
         """The verdict over the sections' evidence ``window`` (oldest first)."""
@@ -232,7 +269,7 @@ class VehicleReference:
             return None
         total = np.sum([e.profile for e in window], axis=0)  # (n_e, n_g)
         h = np.sum([e.information for e in window], axis=0)
-        j = np.sum([e.score_variance for e in window], axis=0)
+        j = np.sum([e.score_variance for e in window], axis=0) + _persistent_variance(window)
         ratio = np.divide(j, h, out=np.ones_like(h), where=h > 0)  # sandwich J / H
         z_level = scipy.stats.norm.ppf(0.5 + self.level / 2)
         diagnosable = []
@@ -313,11 +350,29 @@ def _profile(measured, dof, a, c, iterations: int = 30):
     return theta, np.sum(w * (np.log(mu) + measured / mu), axis=-1)
 
 
+def _persistent_variance(window: list) -> np.ndarray | float:
+    """What the model discrepancy adds to the window's J (n_e, n_g): per band, the
+    sections' discrepancy scores r correlated by their speeds, r' rho r."""
+    rows: dict[tuple, list] = {}
+    for e in window:
+        if e.discrepancy_scores is None:
+            continue
+        for key, r in zip(e.band_keys, np.moveaxis(e.discrepancy_scores, -1, 0), strict=True):
+            rows.setdefault(key, []).append((e.speed_mps, r))
+    total = 0.0
+    for members in rows.values():
+        rho = discrepancy_correlation([m[0] for m in members])
+        r = np.stack([m[1] for m in members])  # (sections, n_e, n_g)
+        total = total + np.einsum("s...,st,t...->...", r, rho, r)
+    return total
+
+
 def _sandwich(w, theta, a, c, relative):
-    """H and J (each (n_e, n_g)) of the score in ln factor with the roughness profiled,
-    at every grid factor: ln mu differenced along the grid at that point's theta, the
-    theta direction projected out; J = s' R s with s = w d, R the bands' relative
-    covariance (the covariance scales as mu_i mu_j when the factor moves)."""
+    """H, J (each (n_e, n_g)) and the per-band score s (n_e, n_g, bands) in ln factor
+    with the roughness profiled, at every grid factor: ln mu differenced along the grid
+    at that point's theta, the theta direction projected out; J = s' R s with s = w d,
+    R the bands' relative covariance (the covariance scales as mu_i mu_j when the factor
+    moves)."""
     n_g = GRID.size
     up, down = np.minimum(np.arange(n_g) + 1, n_g - 1), np.maximum(np.arange(n_g) - 1, 0)
     th = theta[..., None]
@@ -331,7 +386,7 @@ def _sandwich(w, theta, a, c, relative):
         - d_theta * (np.sum(w * d_theta * d, axis=-1) / np.sum(w * d_theta**2, axis=-1))[..., None]
     )
     s = w * d
-    return np.sum(w * d**2, axis=-1), np.einsum("ekb,bc,ekc->ek", s, relative, s)
+    return np.sum(w * d**2, axis=-1), np.einsum("ekb,bc,ekc->ek", s, relative, s), s
 
 
 def _minimum(values: np.ndarray) -> tuple[float, float]:

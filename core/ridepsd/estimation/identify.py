@@ -80,6 +80,7 @@ __all__ = [
     "IdentifyOptions",
     "VehicleIdentification",
     "carry_identification",
+    "discrepancy_correlation",
     "identify_vehicle",
     "section_covariance",
 ]
@@ -624,25 +625,40 @@ def _sandwich(problem: _Problem, x, phi, precision, d, discrepancy=None):
 def _discrepancy_score_variance(problem: _Problem, scores, mu, discrepancy) -> np.ndarray:
     """Variance of the score that the model's discrepancy causes: tau_c mu_b in every band,
     independent between bands and channels but persistent between sections, correlated
-    by their speeds' closeness rho = max(0, 1 - |ln(v / v')| / DISCREPANCY_SPEED_SCALE)
-    (one speed: the same error in every section; the model errs by frequency and speed,
-    not by the stretch of track). ``scores``: per section d score / d P of its bands."""
+    by their speeds' closeness (:func:`discrepancy_correlation`; one speed: the same
+    error in every section; the model errs by frequency and speed, not by the stretch of
+    track). ``scores``: per section d score / d P of its bands."""
     tau = np.array([discrepancy.get(str(n), 0.0) for n in problem.channel_of])
     rows: dict[tuple, list] = {}
     for s, (model, g) in enumerate(zip(problem.models, scores, strict=True)):
         inside = np.flatnonzero(problem.section_of == s)
         keys = [(n, round(b.centre_hz, 6)) for n, c in model.channels.items() for b in c.bands]
-        speed = np.log(model.section.speed_mps)
+        speed = model.section.speed_mps
         for key, k, row in zip(keys, inside, g, strict=True):
             rows.setdefault(key, []).append((speed, row * tau[k] * mu[k]))
     j = np.zeros((scores[0].shape[1],) * 2)
     for members in rows.values():
-        speeds = np.array([m[0] for m in members])
+        rho = discrepancy_correlation([m[0] for m in members])
         r = np.array([m[1] for m in members])
-        apart = np.abs(speeds[:, None] - speeds[None, :])
-        rho = np.clip(1.0 - apart / DISCREPANCY_SPEED_SCALE, 0.0, 1.0)
         j += r.T @ rho @ r
     return j
+
+
+def discrepancy_correlation(speeds_mps) -> np.ndarray:
+    """Correlation (n, n) of one band's model discrepancy between sections at
+    ``speeds_mps`` (n,): max(0, 1 - |ln(v / v')| / DISCREPANCY_SPEED_SCALE).
+
+    Examples
+    --------
+    >>> discrepancy_correlation([30.0, 30.0, 31.5, 60.0]).round(2)
+    array([[1.  , 1.  , 0.51, 0.  ],
+           [1.  , 1.  , 0.51, 0.  ],
+           [0.51, 0.51, 1.  , 0.  ],
+           [0.  , 0.  , 0.  , 1.  ]])
+    """
+    speeds = np.log(np.asarray(speeds_mps, dtype=float))
+    apart = np.abs(speeds[:, None] - speeds[None, :])
+    return np.clip(1.0 - apart / DISCREPANCY_SPEED_SCALE, 0.0, 1.0)
 
 
 def _estimate(name, label, value, base, se_log, z, identifiable) -> Estimate:
