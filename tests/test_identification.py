@@ -654,6 +654,20 @@ def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference(
     assert halved.se_log["primary_damping"] == pytest.approx(0.0374, abs=1e-4)
 
 
+def test_the_window_minimum_follows_a_profile_that_is_not_quadratic_over_a_grid_step():
+    # a Gamma likelihood in a log factor is 1e4 (e^u - 1 - u), u = x - x0: over one grid
+    # step (0.1) its cubic term moves a parabola's vertex by up to 0.0017, a sixth of
+    # the 0.01 standard error its curvature 1e4 gives, the same in every window however
+    # long; the minimum must sit within 2 % of that error, the curvature within 1 %
+    from ridepsd.estimation.diagnosis import _minimum
+
+    for x0 in (0.01, 0.03, -0.05, np.log(0.5) + 0.02):
+        u = GRID - x0
+        x, curvature = _minimum(1e4 * (np.exp(u) - 1.0 - u))
+        assert x == pytest.approx(x0, abs=2e-4), x0
+        assert curvature == pytest.approx(1e4, rel=0.01), x0
+
+
 def test_the_reference_of_an_unidentified_vehicle_is_the_prior():
     reference = VehicleReference.from_table(None)
     assert set(reference.se_log.values()) == {0.25}

@@ -8,8 +8,9 @@ section's bands give the Gamma negative log-likelihood with the section's roughn
 profiled out (its own best theta; :class:`SectionEvidence`). Over a window of sections
 (default 5 of 200 m: 1 km) the profiles add up:
 
-- **estimate**: x_e = the window's minimum (a parabola through the grid's three lowest
-  points);
+- **estimate**: x_e = the window's minimum (the cubic through the four grid points
+  nearest the lowest: a likelihood in a log factor is not quadratic over a grid step,
+  and a parabola's vertex errs by the same amount in every window, however long);
 - **error**: the likelihood counts the channels' shared randomness several times (one
   irregularity drives them all), so its curvature H is corrected by the sandwich ratio
   J / H at the window's estimate (J the score's variance with the bands' covariance, as
@@ -389,25 +390,40 @@ def _sandwich(w, theta, a, c, relative):
     return np.sum(w * d**2, axis=-1), np.einsum("ekb,bc,ekc->ek", s, relative, s), s
 
 
-def _minimum(values: np.ndarray) -> tuple[float, float]:
-    """The ln factor at the minimum of a grid profile (parabola through the lowest point
-    and its neighbours; an edge minimum stays at the edge) and the curvature there."""
-    k = int(np.argmin(values))
+def _stencil(values: np.ndarray, k: int) -> np.ndarray:
+    """Four grid indices around ``k``: its neighbours and the next point on the side of
+    the lower neighbour (the cubic through them follows a profile that is not
+    quadratic over one grid step)."""
     k = min(max(k, 1), GRID.size - 2)
-    x = GRID[k - 1 : k + 2]
-    y = values[k - 1 : k + 2]
-    second, first, _ = np.polyfit(x, y, 2)
-    if second <= 0:
-        return float(GRID[int(np.argmin(values))]), 0.0
-    vertex = float(np.clip(-first / (2 * second), GRID[0], GRID[-1]))
-    return vertex, float(2 * second)
+    if k == 1 or (k < GRID.size - 2 and values[k + 1] < values[k - 1]):
+        return np.arange(k - 1, k + 3)
+    return np.arange(k - 2, k + 2)
+
+
+def _minimum(values: np.ndarray) -> tuple[float, float]:
+    """The ln factor at the minimum of a grid profile (the cubic through the lowest
+    point's four nearest grid points; an edge minimum stays at the edge) and the
+    curvature there."""
+    k = int(np.argmin(values))
+    if k in (0, GRID.size - 1):
+        return float(GRID[k]), 0.0
+    index = _stencil(values, k)
+    # in u = x - x_k the cubic is c3 u³ + c2 u² + c1 u + c0; its minimum solves
+    # 3 c3 u² + 2 c2 u + c1 = 0 with 6 c3 u + 2 c2 > 0 (the stable root of the quadratic)
+    c3, c2, c1, _ = np.polyfit(GRID[index] - GRID[k], values[index], 3)
+    disc = c2**2 - 3 * c3 * c1
+    if c2 <= 0 or disc < 0:
+        return float(GRID[k]), 0.0
+    u = -c1 / (c2 + np.sqrt(disc))
+    u = float(np.clip(u, GRID[k - 1] - GRID[k], GRID[k + 1] - GRID[k]))
+    return float(GRID[k] + u), float(6 * c3 * u + 2 * c2)
 
 
 def _value_at(values: np.ndarray, x: float) -> float:
-    """The profile at ln factor ``x`` (the local parabola)."""
-    k = min(max(int(np.argmin(np.abs(GRID - x))), 1), GRID.size - 2)
-    coefficients = np.polyfit(GRID[k - 1 : k + 2], values[k - 1 : k + 2], 2)
-    return float(np.polyval(coefficients, x))
+    """The profile at ln factor ``x`` (the local cubic)."""
+    k = int(np.argmin(np.abs(GRID - x)))
+    index = _stencil(values, k)
+    return float(np.polyval(np.polyfit(GRID[index] - GRID[k], values[index], 3), x - GRID[k]))
 
 
 def learned_options(table: dict | None, options):
