@@ -654,6 +654,23 @@ def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference(
     assert halved.se_log["primary_damping"] == pytest.approx(0.0374, abs=1e-4)
 
 
+def test_a_flag_names_an_element_whose_change_is_significant():
+    # the primary damping explains the window better (likelihood gain 450: a factor of
+    # 1.03 known to 0.1 %) but lies within the 10 % tolerance; the secondary stiffness
+    # reads 2.0 with an error of 0.1, six errors beyond it: the flag names the stiffness
+    from ridepsd.estimation.diagnosis import SectionEvidence
+
+    elements = ("primary_damping", "secondary_stiffness")
+    reference = VehicleReference(se_log=dict.fromkeys(elements, 0.0), elements=elements)
+    profile = np.stack([0.5e6 * (GRID - np.log(1.03)) ** 2, 0.5e2 * (GRID - np.log(2.0)) ** 2])
+    ones = np.ones_like(profile)
+    evidence = SectionEvidence(profile, ones, ones, ones, model=None)
+    diagnosis = reference.diagnose([evidence], false_alarm=0.01)
+    assert diagnosis.flagged
+    assert diagnosis.element == "secondary_stiffness"
+    assert diagnosis.factor == pytest.approx(2.0, rel=1e-3)
+
+
 def test_the_window_minimum_follows_a_profile_that_is_not_quadratic_over_a_grid_step():
     # a Gamma likelihood in a log factor is 1e4 (e^u - 1 - u), u = x - x0: over one grid
     # step (0.1) its cubic term moves a parabola's vertex by up to 0.0017, a sixth of

@@ -25,7 +25,8 @@ profiled out (its own best theta; :class:`SectionEvidence`). Over a window of se
   changes are within a vehicle's tolerances) by more than z sigma, one-sided, z at the
   false-alarm rate Bonferroni-divided over the elements;
 - **naming**: the element whose factor explains the window best (largest likelihood
-  gain, sandwich-corrected); its factor and 95 % interval are reported, and the
+  gain, sandwich-corrected) among those whose change test passes (among all diagnosable
+  ones when none does); its factor and 95 % interval are reported, and the
   section's roughness is estimated again with that factor (a fault no longer drags it).
 
 An element is *diagnosable* in a window when its error is below ``max_se`` (default 0.25:
@@ -303,12 +304,19 @@ class VehicleReference:
                 factors=factors,
                 se_log=errors,
             )
-        best = max(usable, key=lambda r: r[3])
+        # each element's change test, Bonferroni over the elements
         p_values = [
-            float(scipy.stats.norm.sf((abs(x) - self.min_change) / se)) for _, x, se, _ in usable
+            min(
+                1.0,
+                float(scipy.stats.norm.sf((abs(x) - self.min_change) / se)) * len(self.elements),
+            )
+            for _, x, se, _ in usable
         ]
-        p_value = min(1.0, min(p_values) * len(self.elements))
-        key, x, se, _ = best
+        p_value = min(p_values)
+        # named: the best-explaining element among those whose change is significant (a
+        # flag never names an element within its tolerance), among all when none is
+        changed = [r for r, p in zip(usable, p_values, strict=True) if p < false_alarm]
+        key, x, se, _ = max(changed or usable, key=lambda r: r[3])
         return FaultDiagnosis(
             element=key,
             label=parameter(key).label,
