@@ -7,8 +7,8 @@ reference, its error zero. Every window's factor of each element should then be 
 the window's own error: z = ln(factor) / se_log has mean 0 and standard deviation 1 if the
 window is unbiased and its error right. Prints per element the windows counted (those
 where the element is diagnosable), the mean and standard deviation of z and the share
-beyond 2.9 (where a 10 % change would start to be flagged), and writes the JSON to
-``--out``. A bias that does not shrink with the window's length shows as a mean growing
+beyond 2.88 standard errors (where a 10 % change would start to be flagged), and writes
+the JSON to ``--out``. A bias that does not shrink with the window's length shows as a mean growing
 as sqrt(window): compare ``--fault-window 5`` (1 km) with ``--fault-window 25`` (5 km).
 
     python scripts/window_calibration.py [--vehicles 4] [--fault-window 5]
@@ -22,6 +22,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import scipy.stats
 
 from identification_validation import random_vehicle
 from learned_vehicle_validation import route, synthesize
@@ -29,13 +30,16 @@ from ridepsd import monitor_parameters
 from ridepsd.estimation.diagnosis import ELEMENTS, VehicleReference
 from ridepsd.estimation.models import moving_gains
 from ridepsd.estimation.parametric import apply_factors
-from ridepsd.estimation.roughness import EstimatorOptions
+from ridepsd.estimation.roughness import ELEMENT_SHARE, EstimatorOptions
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 
 # a factor beyond ln 1.1 by this many standard errors is flagged at the default rate
-FLAG_Z = 2.9
+# (the elements' share of it, Bonferroni over the elements; one-sided): 2.88
+FLAG_Z = float(
+    scipy.stats.norm.isf(ELEMENT_SHARE * EstimatorOptions().fault_false_alarm / len(ELEMENTS))
+)
 
 
 def window_z(seed: int, args, channels) -> dict:
@@ -76,7 +80,7 @@ def main():
             "windows": int(z.size),
             "z_mean": float(z.mean()) if z.size else None,
             "z_sd": float(z.std()) if z.size else None,
-            "beyond_2.9": float(np.mean(np.abs(z) > FLAG_Z)) if z.size else None,
+            "beyond_flag_z": float(np.mean(np.abs(z) > FLAG_Z)) if z.size else None,
         }
     result = {"settings": vars(args), "summary": summary}
     print(json.dumps(result, indent=1))

@@ -216,12 +216,10 @@ def test_the_model_discrepancy_is_shared_by_sections_at_one_speed():
 
     from ridepsd.estimation.identify import _discrepancy_score_variance
 
-    bands = [SimpleNamespace(centre_hz=1.0), SimpleNamespace(centre_hz=2.0)]
-
     def model(speed_mps):
         return SimpleNamespace(
             section=SimpleNamespace(speed_mps=speed_mps),
-            channels={"body_acc": SimpleNamespace(bands=bands)},
+            band_keys=(("body_acc", 1.0), ("body_acc", 2.0)),
         )
 
     problem = SimpleNamespace(

@@ -244,15 +244,7 @@ class VehicleReference:
         # the model discrepancy persists between sections and is added per window
         relative = section_covariance(model, t0, mu_dict) / np.outer(mu0, mu0)
         h, j, s = _sandwich(0.5 * dof, theta, a, c, relative)
-        tau = np.concatenate(
-            [
-                np.full(ch.measured.size, options.discrepancy.get(n, 0.0))
-                for n, ch in model.channels.items()
-            ]
-        )
-        keys = tuple(
-            (n, round(b.centre_hz, 6)) for n, ch in model.channels.items() for b in ch.bands
-        )
+        tau = model.per_band(options.discrepancy)
         return SectionEvidence(
             profile,
             theta,
@@ -260,7 +252,7 @@ class VehicleReference:
             j,
             model,
             discrepancy_scores=s * tau if np.any(tau > 0) else None,
-            band_keys=keys,
+            band_keys=model.band_keys,
             speed_mps=float(section.speed_mps),
         )
 

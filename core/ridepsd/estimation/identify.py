@@ -469,9 +469,7 @@ def section_covariance(
     r = np.concatenate(scale)
     cov = cov * np.outer(r, r)
     if discrepancy:
-        tau = np.concatenate(
-            [np.full(c.measured.size, discrepancy.get(n, 0.0)) for n, c in model.channels.items()]
-        )
+        tau = model.per_band(discrepancy)
         mu_all = np.concatenate([mu[n] for n in model.channels])
         cov[np.diag_indices_from(cov)] += (tau * mu_all) ** 2
     return cov
@@ -632,9 +630,8 @@ def _discrepancy_score_variance(problem: _Problem, scores, mu, discrepancy) -> n
     rows: dict[tuple, list] = {}
     for s, (model, g) in enumerate(zip(problem.models, scores, strict=True)):
         inside = np.flatnonzero(problem.section_of == s)
-        keys = [(n, round(b.centre_hz, 6)) for n, c in model.channels.items() for b in c.bands]
         speed = model.section.speed_mps
-        for key, k, row in zip(keys, inside, g, strict=True):
+        for key, k, row in zip(model.band_keys, inside, g, strict=True):
             rows.setdefault(key, []).append((speed, row * tau[k] * mu[k]))
     j = np.zeros((scores[0].shape[1],) * 2)
     for members in rows.values():

@@ -352,6 +352,24 @@ class SectionModel:
                 mapping=mapping,
             )
 
+    @property
+    def band_keys(self) -> tuple:
+        """(channel, centre Hz rounded to 1e-6) of every band, channels in order: a
+        band's identity across sections (its model discrepancy is shared by them)."""
+        return tuple(
+            (name, round(float(f), 6)) for name, c in self.channels.items() for f in c.centre_hz
+        )
+
+    def per_band(self, values: dict, default: float = 0.0) -> np.ndarray:
+        """Each band's entry of a per-channel mapping ``values`` (channel -> float),
+        (n_bands_total,), channels in order."""
+        return np.concatenate(
+            [
+                np.full(c.measured.size, values.get(name, default))
+                for name, c in self.channels.items()
+            ]
+        )
+
     def parts_many(self, factor_sets: list) -> tuple[np.ndarray, np.ndarray]:
         """The roughness-scaled part at theta = 1 and the fixed part with the noise of
         every band (channels in order), for each of ``factor_sets``: two arrays
