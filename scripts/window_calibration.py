@@ -5,9 +5,13 @@ Per vehicle (every vehicle parameter uniform within +-20 % of nominal, seeded, a
 through the car's own moving model and estimated with that same model as the fault
 reference, its error zero. Every window's factor of each element should then be 1 up to
 the window's own error: z = ln(factor) / se_log has mean 0 and standard deviation 1 if the
-window is unbiased and its error right. Prints per element the windows counted (those
-where the element is diagnosable), the mean and standard deviation of z and the share
-beyond 2.88 standard errors (where a 10 % change would start to be flagged), and writes
+window is unbiased and its error right. So should the change test's statistic, taken here
+with no tolerance and signed by the factor's side (``FaultDiagnosis.change_z``, the root
+of the likelihood ratio against the reference): what the flag compares with 2.88, the
+quantile of the default false-alarm rate. Prints per element the windows counted (those
+where the element is diagnosable), the mean and standard deviation of both and the
+shares of the change statistic beyond +2.88 and below -2.88 (the rate at which a change
+just beyond the tolerance would be flagged on each side, 0.002 if calibrated), and writes
 the JSON to ``--out``. A bias that does not shrink with the window's length shows as a mean growing
 as sqrt(window): compare ``--fault-window 5`` (1 km) with ``--fault-window 25`` (5 km).
 
@@ -43,10 +47,11 @@ FLAG_Z = float(
 
 
 def window_z(seed: int, args, channels) -> dict:
-    """{element: list of z} over the full windows of one car's healthy route."""
+    """{element: list of (z, signed change statistic)} over the full windows of one
+    car's healthy route."""
     car = apply_factors(monitor_parameters(), random_vehicle(seed))
     noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
-    reference = VehicleReference(se_log=dict.fromkeys(ELEMENTS, 0.0))
+    reference = VehicleReference(se_log=dict.fromkeys(ELEMENTS, 0.0), min_change=0.0)
     options = EstimatorOptions(noise_psd=noise, fault_window=args.fault_window, reference=reference)
     record, _ = synthesize(car, channels, route(args.sections, seed), seed=100 + seed)
     run = estimate_sections(section_spectra(record), moving_gains(car), car, options=options)
@@ -55,7 +60,8 @@ def window_z(seed: int, args, channels) -> dict:
         if e.fault_sections < args.fault_window or e.diagnosis is None:
             continue
         for key in e.diagnosis.diagnosable:
-            z[key].append(float(np.log(e.diagnosis.factors[key]) / e.diagnosis.se_log[key]))
+            x = float(np.log(e.diagnosis.factors[key]))
+            z[key].append((x / e.diagnosis.se_log[key], np.sign(x) * e.diagnosis.change_z[key]))
     return z
 
 
@@ -75,12 +81,15 @@ def main():
         print(f"vehicle {seed + 1} of {args.vehicles} done", flush=True)
     summary = {}
     for key, values in pooled.items():
-        z = np.array(values)
+        z, change = np.array(values).reshape(-1, 2).T
         summary[key] = {
             "windows": int(z.size),
             "z_mean": float(z.mean()) if z.size else None,
             "z_sd": float(z.std()) if z.size else None,
-            "beyond_flag_z": float(np.mean(np.abs(z) > FLAG_Z)) if z.size else None,
+            "change_mean": float(change.mean()) if z.size else None,
+            "change_sd": float(change.std()) if z.size else None,
+            "change_above_flag_z": float(np.mean(change > FLAG_Z)) if z.size else None,
+            "change_below_flag_z": float(np.mean(change < -FLAG_Z)) if z.size else None,
         }
     result = {"settings": vars(args), "summary": summary}
     print(json.dumps(result, indent=1))

@@ -635,14 +635,12 @@ def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference(
     )
 
     def window_at(x0):
-        # a parabolic profile with its minimum at x0 and curvature 1e4 (error 0.01)
+        # a parabolic profile with its minimum at x0 and curvature 1e4 (error 0.01), its
+        # expected information and score variance the same
         profile = 0.5e4 * (GRID - x0) ** 2
+        information = np.full((1, GRID.size), 1e4)
         evidence = SectionEvidence(
-            profile[None],
-            np.ones((1, GRID.size)),
-            np.ones((1, GRID.size)),
-            np.ones((1, GRID.size)),
-            model=None,
+            profile[None], np.ones((1, GRID.size)), information, information, model=None
         )
         return reference.diagnose([evidence], false_alarm=0.01)
 
@@ -661,12 +659,41 @@ def test_a_flag_names_an_element_whose_change_is_significant():
     elements = ("primary_damping", "secondary_stiffness")
     reference = VehicleReference(se_log=dict.fromkeys(elements, 0.0), elements=elements)
     profile = np.stack([0.5e6 * (GRID - np.log(1.03)) ** 2, 0.5e2 * (GRID - np.log(2.0)) ** 2])
-    ones = np.ones_like(profile)
-    evidence = SectionEvidence(profile, ones, ones, ones, model=None)
+    information = np.array([[1e6], [1e2]]) * np.ones_like(profile)  # the curvatures
+    evidence = SectionEvidence(profile, np.ones_like(profile), information, information, model=None)
     diagnosis = reference.diagnose([evidence], false_alarm=0.01)
     assert diagnosis.flagged
     assert diagnosis.element == "secondary_stiffness"
     assert diagnosis.factor == pytest.approx(2.0, rel=1e-3)
+
+
+def test_a_window_does_not_read_an_element_it_sees_better_stiffer_as_stiffened():
+    # 20 bands of Gamma shape 5 (10 degrees of freedom) whose ln mean moves as
+    # (e^(3x) - 1) / 3 with the ln factor x: the window sees a stiffer element better (the
+    # information grows as e^(6x), as the car body's bounce does with the secondary
+    # spring), its error 0.1 at the reference. A Wald test with the error taken at the
+    # window's estimate reads a healthy window's upward noise as a change in 8.3 % of
+    # these windows at a 5 % rate; the test must keep its rate on that side: 4000
+    # windows, a binomial standard error of 0.34 %, bounds 3.5-6.5 %
+    from ridepsd.estimation.diagnosis import SectionEvidence
+
+    reference = VehicleReference(
+        se_log={"secondary_stiffness": 0.0}, elements=("secondary_stiffness",), min_change=0.0
+    )
+    rng = np.random.default_rng(7)
+    w = np.full(20, 5.0)
+    ln_mu = (np.exp(3 * GRID) - 1.0) / 3  # (grid,)
+    information = (np.sum(w) * np.exp(6 * GRID))[None]  # sum w (d ln mu / dx)^2
+    upward = 0
+    for _ in range(4000):
+        measured = rng.gamma(w, 1.0 / w)  # the healthy window: mean 1 in every band
+        profile = np.sum(w * (ln_mu[:, None] + measured * np.exp(-ln_mu)[:, None]), axis=1)
+        evidence = SectionEvidence(
+            profile[None], np.ones((1, GRID.size)), information, information, model=None
+        )
+        diagnosis = reference.diagnose([evidence], false_alarm=0.05)
+        upward += diagnosis.flagged and diagnosis.factor > 1
+    assert 0.035 <= upward / 4000 <= 0.065
 
 
 def test_the_window_minimum_follows_a_profile_that_is_not_quadratic_over_a_grid_step():

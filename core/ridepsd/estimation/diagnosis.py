@@ -23,16 +23,23 @@ profiled out (its own best theta; :class:`SectionEvidence`). Over a window of se
   errors do to a change that large (``VehicleReference.bend_se``);
 - **test**: a change counts when |x_e| exceeds ``min_change`` (default ln 1.1: smaller
   changes are within a vehicle's tolerances) by more than z sigma, one-sided, z at the
-  false-alarm rate Bonferroni-divided over the elements;
+  false-alarm rate Bonferroni-divided over the elements. The window's part of sigma is
+  taken from the likelihood ratio against the tolerance's edge, not from the curvature
+  at x_e: an element the window sees better the further it moves (the secondary spring:
+  a stiffer one lifts the car body's bounce into the bands it sees) would otherwise
+  read its own upward noise as a change;
 - **naming**: the element whose factor explains the window best (largest likelihood
   gain, sandwich-corrected) among those whose change test passes (among all diagnosable
   ones when none does); its factor and 95 % interval are reported, and the
   section's roughness is estimated again with that factor (a fault no longer drags it).
 
-An element is *diagnosable* in a window when its error is below ``max_se`` (default 0.25:
-a halving is then 2.8 sigma): with the car body and bogie alone the primary stiffness is
-barely seen. Windows overlap (one per section), so the false-alarm rate per window is
-also about the rate per section; per km of 200 m sections it is at most 5 times that.
+An element is *diagnosable* in a window when its error at the reference (the expected
+information there, sandwich-corrected) is below ``max_se`` (default 0.25: a halving is
+then 2.8 sigma): with the car body and bogie alone the primary stiffness is barely seen.
+Taken at the reference, not at the window's estimate, the choice does not depend on
+which way this window's noise went. Windows overlap (one per section), so the
+false-alarm rate per window is also about the rate per section; per km of 200 m sections
+it is at most 5 times that.
 """
 
 from __future__ import annotations
@@ -123,6 +130,10 @@ class FaultDiagnosis:
         Every element's factor in the window and the standard error of its logarithm
         (the window's and the reference's together): what a change of each would have
         to exceed.
+    change_z : dict of str -> float
+        Every element's change statistic: how many standard errors its factor lies
+        beyond the tolerance (negative within it); flagged beyond the Bonferroni
+        quantile of the false-alarm rate.
     """
 
     element: str | None
@@ -137,6 +148,7 @@ class FaultDiagnosis:
     level: float = 0.95
     factors: dict = field(default_factory=dict)
     se_log: dict = field(default_factory=dict)
+    change_z: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
@@ -151,6 +163,7 @@ class FaultDiagnosis:
             "diagnosable": list(self.diagnosable),
             "factors": dict(self.factors),
             "se_log": dict(self.se_log),
+            "change_z": dict(self.change_z),
         }
 
     def text(self) -> str:
@@ -270,17 +283,23 @@ class VehicleReference:
         rows = []
         for i, key in enumerate(self.elements):
             x, curvature = _minimum(total[i])
+            # the window's error at the reference: the expected information there, with
+            # the sandwich ratio (what decides whether the window can see the element,
+            # independent of where this window's estimate happens to lie)
+            null_variance = ratio[i, _ZERO] / h[i, _ZERO] if h[i, _ZERO] > 0 else np.inf
             r = float(np.interp(x, GRID, ratio[i]))  # at the window's estimate
-            variance = r / curvature if curvature > 0 else np.inf
+            variance = r / curvature if curvature > 0 else null_variance
             reference = self.se_log.get(key, 0.0) ** 2 + (self.bend_se.get(key, 0.0) * x) ** 2
             se = float(np.sqrt(variance + reference))
             gain = (total[i, _ZERO] - _value_at(total[i], x)) / max(r, 1e-12)
-            if np.sqrt(variance) < self.max_se:
+            if np.sqrt(null_variance) < self.max_se:
                 diagnosable.append(key)
-            rows.append((key, x, se, gain))
+            z = self._change_z(total[i], ratio[i], x, se, reference)
+            rows.append((key, x, se, gain, z))
         usable = [r for r in rows if r[0] in diagnosable]
-        factors = {key: float(np.exp(x)) for key, x, _, _ in rows}
-        errors = {key: se for key, _, se, _ in rows}
+        factors = {key: float(np.exp(x)) for key, x, *_ in rows}
+        errors = {key: se for key, _, se, *_ in rows}
+        change_z = {key: z for key, *_, z in rows}
         if not usable:
             return FaultDiagnosis(
                 element=None,
@@ -295,20 +314,17 @@ class VehicleReference:
                 level=self.level,
                 factors=factors,
                 se_log=errors,
+                change_z=change_z,
             )
         # each element's change test, Bonferroni over the elements
         p_values = [
-            min(
-                1.0,
-                float(scipy.stats.norm.sf((abs(x) - self.min_change) / se)) * len(self.elements),
-            )
-            for _, x, se, _ in usable
+            min(1.0, float(scipy.stats.norm.sf(z)) * len(self.elements)) for *_, z in usable
         ]
         p_value = min(p_values)
         # named: the best-explaining element among those whose change is significant (a
         # flag never names an element within its tolerance), among all when none is
         changed = [r for r, p in zip(usable, p_values, strict=True) if p < false_alarm]
-        key, x, se, _ = max(changed or usable, key=lambda r: r[3])
+        key, x, se, *_ = max(changed or usable, key=lambda r: r[3])
         return FaultDiagnosis(
             element=key,
             label=parameter(key).label,
@@ -322,7 +338,28 @@ class VehicleReference:
             level=self.level,
             factors=factors,
             se_log=errors,
+            change_z=change_z,
         )
+
+    def _change_z(self, profile, ratio, x, se, reference_variance) -> float:
+        """How many standard errors the window's ln factor ``x`` lies beyond the
+        tolerance ``min_change``: the signed root of the likelihood ratio against the
+        tolerance's edge on the side of ``x`` (sandwich-corrected there), which does not
+        take its scale from the window's estimate (where an element the window sees
+        better the stiffer it is would read its own stiffening as significant), combined
+        with the reference's error; within the tolerance (|x| <= min_change) the plain
+        distance in ``se``."""
+        excess = abs(x) - self.min_change
+        if excess <= 0:
+            return excess / se
+        edge = float(np.copysign(self.min_change, x))
+        rise = (_value_at(profile, edge) - _value_at(profile, x)) / float(
+            np.interp(edge, GRID, ratio)
+        )
+        if rise <= 0:
+            return 0.0
+        window_se = excess / np.sqrt(2.0 * rise)
+        return float(excess / np.sqrt(window_se**2 + reference_variance))
 
     def bands_under(self, evidence: SectionEvidence, diagnosis: FaultDiagnosis) -> dict:
         """{channel: list of BandFit} of the section with the diagnosed factor applied."""
