@@ -1,0 +1,149 @@
+"""How well a window's auto-spectra could size a fault at best: the Cramer-Rao bound.
+
+For one vehicle element, one speed and one window of sections: the Fisher information of
+the element's ln factor from each channel's auto-spectrum at the section's full frequency
+resolution (bins 1 / T, T a section's duration; Whittle's likelihood: a periodogram bin is
+its spectrum times an exponential variate), over the estimator's band limits of each
+channel, with each section's roughness scale ln theta unknown (the route's roughness
+changes every section, so the window profiles one theta per section, as the estimator
+does). The drawing's car with the fault applied (the information where the fault has put
+it), its fixed-vehicle model, the statistics tier's roughness and white sensor noise.
+
+The bound is the smallest standard error of the ln factor that an unbiased estimator of
+one channel's auto-spectrum could reach, its bands as fine as the record allows, printed
+per channel. ``power`` is the share of windows such an estimator of the best channel
+would flag at the default false-alarm rate for a change of the stated factor beyond the
+10 % tolerance, with the reference's own error (``--reference-se``) added in quadrature.
+The estimator's own window errors are in the fault validation's JSON
+(``element_se_log_median``). Channels are not added up: one irregularity drives them
+all, so their auto-spectra share their randomness (the estimator's sandwich ratio), and
+in the statistics tier they are one input through exact transfer functions plus sensor
+noise, which would make their ratios known almost exactly; that bounds nothing a real
+car would give (on the physics tier the log ratio car body / bogie scatters 0.12-0.24
+rms per band, ``channel_coherence.py``). Several channels know a factor at least as well
+as the best of them.
+
+    python scripts/fault_information.py [--fault secondary_stiffness=1.5]
+        [--channels body_acc,bogie1_acc,wheel1_acc] [--window-m 1000] [--section-m 200]
+        [--theta 0.28] [--reference-se 0.10] [--speeds-kmh 40,70,110,160,220,300]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import scipy.stats
+
+from ridepsd import monitor_parameters
+from ridepsd.estimation.diagnosis import ELEMENTS
+from ridepsd.estimation.parametric import apply_factors
+from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ, ELEMENT_SHARE, EstimatorOptions
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
+from ridepsd.model.geometry import wheel_positions
+from ridepsd.solvers.fixed import wheel_input_transfer
+
+STEP = 0.01  # ln factor step of the transfer's central difference
+FLAG_Z = float(
+    scipy.stats.norm.isf(ELEMENT_SHARE * EstimatorOptions().fault_false_alarm / len(ELEMENTS))
+)
+
+
+def responses(params, frequencies_hz, speed_mps, channels) -> np.ndarray:
+    """(nf, channels) complex: each channel's response per unit irregularity at the
+    leading wheel, the wheels' delays included."""
+    t = wheel_input_transfer(params, frequencies_hz, channels)
+    lags = -np.asarray(wheel_positions(params).x_m) / speed_mps
+    e = np.exp(-2j * np.pi * frequencies_hz[:, None] * lags[None, :])
+    return np.stack([np.sum(t[c] * e, axis=1) for c in channels], axis=1)
+
+
+def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta) -> float:
+    """The bound on the standard error of the ln factor of ``key`` at ``params``."""
+    limits = np.array([DEFAULT_BAND_LIMITS_HZ[c] for c in channels])
+    duration = section_m / speed_mps
+    f = np.arange(np.ceil(limits[:, 0].min() * duration), limits[:, 1].max() * duration)
+    f = f / duration  # a section's bins, Hz
+    parts = EstimatorOptions().track.temporal_parts_per_hz(f, speed_mps)
+    input_psd = theta * parts["long"] + parts["short"]
+    h = np.abs(responses(params, f, speed_mps, channels)) ** 2
+    up = np.abs(responses(apply_factors(params, {key: np.exp(STEP)}), f, speed_mps, channels))
+    down = np.abs(responses(apply_factors(params, {key: np.exp(-STEP)}), f, speed_mps, channels))
+    noise = np.array([DEFAULT_NOISE_PSD[c] for c in channels])
+    inside = (f[:, None] >= limits[None, :, 0]) & (f[:, None] <= limits[None, :, 1])
+    # each auto-spectrum S = s |h|^2 + n; d ln S per bin in ln theta and ln factor
+    spectrum = input_psd[:, None] * h + noise
+    d_theta = (theta * parts["long"])[:, None] * h / spectrum
+    d_factor = input_psd[:, None] * (up**2 - down**2) / (2 * STEP) / spectrum
+    i_tt, i_tf, i_ff = (
+        np.sum(inside * a * b)
+        for a, b in ((d_theta, d_theta), (d_theta, d_factor), (d_factor, d_factor))
+    )
+    per_section = i_ff - i_tf**2 / i_tt  # theta profiled
+    return float(1.0 / np.sqrt(per_section * window_m / section_m))
+
+
+def power(change: float, se: float, reference_se: float) -> float:
+    """Share of windows flagged for a change of ln factor ``change``."""
+    excess = abs(change) - np.log(1.1)
+    return float(scipy.stats.norm.cdf(excess / np.hypot(se, reference_se) - FLAG_Z))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--fault", default="secondary_stiffness=1.5")
+    parser.add_argument("--channels", default="body_acc,bogie1_acc,wheel1_acc")
+    parser.add_argument("--window-m", type=float, default=1000.0)
+    parser.add_argument("--section-m", type=float, default=200.0)
+    parser.add_argument("--theta", type=float, default=0.28)
+    parser.add_argument("--reference-se", type=float, default=0.0)
+    parser.add_argument("--speeds-kmh", default="40,70,110,160,220,300")
+    args = parser.parse_args()
+    key, _, factor = args.fault.partition("=")
+    if key not in ELEMENTS:
+        parser.error(f"--fault {args.fault!r}: the element must be one of {', '.join(ELEMENTS)}")
+    try:
+        factor = float(factor)
+    except ValueError:
+        parser.error(f"--fault {args.fault!r}: need element=factor, e.g. secondary_stiffness=1.5")
+    try:
+        speeds = [float(x) for x in args.speeds_kmh.split(",")]
+    except ValueError:
+        parser.error(f"--speeds-kmh {args.speeds_kmh!r}: need numbers, e.g. 40,110,190")
+    if (
+        not all(v > 0 for v in speeds)
+        or not args.theta > 0
+        or not args.window_m >= args.section_m > 0
+    ):
+        parser.error("need speeds and --theta > 0, and --window-m >= --section-m > 0")
+    channels = tuple(args.channels.split(","))
+    unknown = [c for c in channels if c not in DEFAULT_BAND_LIMITS_HZ]
+    if unknown:
+        parser.error(f"--channels: no band limits for {', '.join(unknown)}")
+    # the information where the fault has put the car: what a window of it holds
+    faulty = apply_factors(monitor_parameters(), {key: factor})
+    print(
+        f"{key} x {factor:g}, {'+'.join(channels)}, {args.window_m:g} m windows of "
+        f"{args.section_m:g} m sections, "
+        f"theta {args.theta:g} x fra4, reference error {args.reference_se:g}"
+    )
+    print(" km/h  " + "".join(f"{c:>12s}" for c in channels) + "  power")
+    for v in speeds:
+        se = [
+            window_se(
+                faulty,
+                key,
+                v / 3.6,
+                (c,),
+                window_m=args.window_m,
+                section_m=args.section_m,
+                theta=args.theta,
+            )
+            for c in channels
+        ]
+        best = power(np.log(factor), min(se), args.reference_se)
+        print(f"{v:5.0f}  " + "".join(f"{x:12.3f}" for x in se) + f"  {best:5.2f}")
+
+
+if __name__ == "__main__":
+    main()
