@@ -26,6 +26,7 @@ as the best of them.
     python scripts/fault_information.py [--fault secondary_stiffness=1.5]
         [--channels body_acc,bogie1_acc,wheel1_acc] [--window-m 1000] [--section-m 200]
         [--theta 0.28] [--reference-se 0.10] [--speeds-kmh 40,70,110,160,220,300]
+        [--min-hz 6]  # every channel's bins from 6 Hz only: where the information lies
 """
 
 from __future__ import annotations
@@ -58,9 +59,11 @@ def responses(params, frequencies_hz, speed_mps, channels) -> np.ndarray:
     return np.stack([np.sum(t[c] * e, axis=1) for c in channels], axis=1)
 
 
-def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta) -> float:
-    """The bound on the standard error of the ln factor of ``key`` at ``params``."""
+def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta, min_hz=0.0) -> float:
+    """The bound on the standard error of the ln factor of ``key`` at ``params``, from
+    the bins within each channel's band limits and above ``min_hz``."""
     limits = np.array([DEFAULT_BAND_LIMITS_HZ[c] for c in channels])
+    limits[:, 0] = np.maximum(limits[:, 0], min_hz)
     duration = section_m / speed_mps
     f = np.arange(np.ceil(limits[:, 0].min() * duration), limits[:, 1].max() * duration)
     f = f / duration  # a section's bins, Hz
@@ -79,6 +82,8 @@ def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta) -
         np.sum(inside * a * b)
         for a, b in ((d_theta, d_theta), (d_theta, d_factor), (d_factor, d_factor))
     )
+    if not i_tt > 0:
+        return float("inf")  # no bins: the window knows nothing
     per_section = i_ff - i_tf**2 / i_tt  # theta profiled
     return float(1.0 / np.sqrt(per_section * window_m / section_m))
 
@@ -98,6 +103,7 @@ def main():
     parser.add_argument("--theta", type=float, default=0.28)
     parser.add_argument("--reference-se", type=float, default=0.0)
     parser.add_argument("--speeds-kmh", default="40,70,110,160,220,300")
+    parser.add_argument("--min-hz", type=float, default=0.0)
     args = parser.parse_args()
     key, _, factor = args.fault.partition("=")
     if key not in ELEMENTS:
@@ -116,6 +122,8 @@ def main():
         or not args.window_m >= args.section_m > 0
     ):
         parser.error("need speeds and --theta > 0, and --window-m >= --section-m > 0")
+    if not args.min_hz >= 0:
+        parser.error(f"--min-hz {args.min_hz!r}: need >= 0")
     channels = tuple(args.channels.split(","))
     unknown = [c for c in channels if c not in DEFAULT_BAND_LIMITS_HZ]
     if unknown:
@@ -124,7 +132,7 @@ def main():
     faulty = apply_factors(monitor_parameters(), {key: factor})
     print(
         f"{key} x {factor:g}, {'+'.join(channels)}, {args.window_m:g} m windows of "
-        f"{args.section_m:g} m sections, "
+        f"{args.section_m:g} m sections{f', bins from {args.min_hz:g} Hz' if args.min_hz else ''}, "
         f"theta {args.theta:g} x fra4, reference error {args.reference_se:g}"
     )
     print(" km/h  " + "".join(f"{c:>12s}" for c in channels) + "  power")
@@ -138,6 +146,7 @@ def main():
                 window_m=args.window_m,
                 section_m=args.section_m,
                 theta=args.theta,
+                min_hz=args.min_hz,
             )
             for c in channels
         ]

@@ -127,6 +127,19 @@ def scores(estimates, truth, fault_truth=None, window=5) -> dict:
                     if e.diagnosis is not None and e.diagnosis.element
                 }
             ),
+            # every window's reading of the faulty element, by the speed of its last section
+            "windows_detail": [
+                {
+                    "speed_kmh": float(v * 3.6),
+                    "factor": e.diagnosis.factors[key],
+                    "se_log": e.diagnosis.se_log[key],
+                    "change_z": e.diagnosis.change_z[key],
+                    "diagnosable": key in e.diagnosis.diagnosable,
+                    "flagged": bool(e.fault),
+                }
+                for e, v in zip(estimates, truth.speed_mps, strict=True)
+                if e.fault_sections >= window and e.diagnosis is not None
+            ],
         }
     return rows
 
