@@ -27,6 +27,8 @@ as the best of them.
         [--channels body_acc,bogie1_acc,wheel1_acc] [--window-m 1000] [--section-m 200]
         [--theta 0.28] [--reference-se 0.10] [--speeds-kmh 40,70,110,160,220,300]
         [--min-hz 6]  # every channel's bins from 6 Hz only: where the information lies
+        [--monte-carlo 200]  # check: the scatter of a full-resolution fit of that many
+                             # synthetic windows (first speed, first channel)
 """
 
 from __future__ import annotations
@@ -34,13 +36,17 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import scipy.signal
 import scipy.stats
 
 from ridepsd import monitor_parameters
-from ridepsd.estimation.diagnosis import ELEMENTS
+from ridepsd.estimation.diagnosis import ELEMENTS, VehicleReference
+from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.parametric import apply_factors
 from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ, ELEMENT_SHARE, EstimatorOptions
-from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
+from ridepsd.estimation.route import estimate_sections
+from ridepsd.estimation.spectra import OVERSAMPLE, SectionOptions, section_spectra, window_transform
+from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthesize_route
 from ridepsd.model.geometry import wheel_positions
 from ridepsd.solvers.fixed import wheel_input_transfer
 
@@ -88,6 +94,87 @@ def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta, m
     return float(1.0 / np.sqrt(per_section * window_m / section_m))
 
 
+def monte_carlo(params, key, speed_mps, channel, *, windows, window_m, section_m, theta):
+    """The ln factor's error of a maximum-likelihood fit at the sections' full
+    resolution over ``windows`` synthetic windows (statistics tier, the fixed-vehicle
+    model of ``params``). Each section's periodogram is Hann-tapered (untapered, the
+    leakage fills the wheelbase's notches: 1.3-2 times the spectrum at 3-100 Hz on the
+    bogie at 110 km/h) and fitted, with its own theta, by the spectrum smoothed by the
+    taper's kernel, its bins taken as independent; the factor on a grid of ln steps 0.04
+    around the truth. A fit that reaches the bound scatters as the bound says. Beside it,
+    the estimator's own windows on the same record (its model and reference exact): their
+    scatter and their median stated error. Returns a dict of those figures."""
+    per_window = round(window_m / section_m)
+    noise = {channel: DEFAULT_NOISE_PSD[channel]}
+    record, truth = synthesize_route(
+        [RouteSection(speed_mps, theta)] * (windows * per_window),
+        fixed_gains(params),
+        channels=(channel,),
+        noise_psd=noise,
+        section_length_m=section_m,
+        seed=11,
+    )
+    fs, x = record.sample_rate_hz, record.channels[channel]
+    edges = np.round(np.append(truth.start_m, truth.end_m[-1]) / speed_mps * fs).astype(int)
+    n = int(np.min(np.diff(edges)))  # every section cut to the shortest's samples
+    n -= n % 2
+    taper = scipy.signal.get_window("hann", n)
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    low, high = DEFAULT_BAND_LIMITS_HZ[channel]
+    keep = (f >= low) & (f <= high)
+    f = f[keep]
+    periodograms = np.stack(
+        [
+            2.0 * np.abs(np.fft.rfft(taper * x[a : a + n])[keep]) ** 2 / (fs * np.sum(taper**2))
+            for a in edges[:-1]
+        ]
+    )  # (sections, bins), one-sided per Hz
+    kernel = np.abs(window_transform(n)) ** 2  # on offsets of fs / (OVERSAMPLE n)
+    offsets = np.arange(kernel.size) - kernel.size // 2
+    strong = kernel > 1e-5 * kernel.max()
+    kernel, offsets = kernel[strong] / kernel[strong].sum(), offsets[strong]
+    fine = (f[:, None] + offsets[None, :] * fs / (OVERSAMPLE * n)).ravel()
+    parts = EstimatorOptions().track.temporal_parts_per_hz(fine, speed_mps)
+    grid = np.arange(-0.4, 0.4001, 0.04)
+    nll = np.zeros((periodograms.shape[0], grid.size))
+    for j, dx in enumerate(grid):
+        factors = {key: float(np.exp(dx))}
+        h = np.abs(responses(apply_factors(params, factors), fine, speed_mps, (channel,)))[:, 0]
+        a = (parts["long"] * h**2).reshape(f.size, -1) @ kernel
+        c = (parts["short"] * h**2).reshape(f.size, -1) @ kernel + noise[channel]
+        phi = np.log(np.maximum(np.mean(periodograms - c, axis=1) / np.mean(a), 1e-6))
+        for _ in range(30):  # ln theta per section, Fisher scoring
+            mu = np.exp(phi)[:, None] * a + c
+            d = np.exp(phi)[:, None] * a / mu
+            step = np.sum((periodograms / mu - 1.0) * d, axis=1) / np.sum(d**2, axis=1)
+            phi += np.clip(step, -2.0, 2.0)
+        mu = np.exp(phi)[:, None] * a + c
+        nll[:, j] = np.sum(np.log(mu) + periodograms / mu, axis=1)
+    total = nll.reshape(windows, per_window, grid.size).sum(axis=1)
+    k = np.clip(np.argmin(total, axis=1), 1, grid.size - 2)
+    rows = np.arange(windows)
+    y0, y1, y2 = total[rows, k - 1], total[rows, k], total[rows, k + 1]
+    error = grid[k] + 0.5 * 0.04 * (y0 - y2) / (y0 - 2 * y1 + y2)  # parabola's vertex
+    # the estimator on the same record, its model exact and the reference too: each
+    # window's ln factor (one window in every per_window sections: no overlap) and error
+    reference = VehicleReference(se_log=dict.fromkeys(ELEMENTS, 0.0))
+    options = EstimatorOptions(noise_psd=noise, fault_window=per_window, reference=reference)
+    sections = SectionOptions(section_length_m=section_m)
+    run = estimate_sections(
+        section_spectra(record, sections), fixed_gains(params), params, options=options
+    )
+    ends = [e for e in run.sections[per_window - 1 :: per_window] if e.diagnosis is not None]
+    window_x = [np.log(e.diagnosis.factors[key]) for e in ends]
+    window_se = [e.diagnosis.se_log[key] for e in ends]
+    return {
+        "fit_mean": float(np.mean(error)),
+        "fit_sd": float(np.std(error)),
+        "estimator_mean": float(np.mean(window_x)),
+        "estimator_sd": float(np.std(window_x)),
+        "estimator_se_median": float(np.median(window_se)),
+    }
+
+
 def power(change: float, se: float, reference_se: float) -> float:
     """Share of windows flagged for a change of ln factor ``change``."""
     excess = abs(change) - np.log(1.1)
@@ -104,6 +191,7 @@ def main():
     parser.add_argument("--reference-se", type=float, default=0.0)
     parser.add_argument("--speeds-kmh", default="40,70,110,160,220,300")
     parser.add_argument("--min-hz", type=float, default=0.0)
+    parser.add_argument("--monte-carlo", type=int, default=0, metavar="WINDOWS")
     args = parser.parse_args()
     key, _, factor = args.fault.partition("=")
     if key not in ELEMENTS:
@@ -152,6 +240,25 @@ def main():
         ]
         best = power(np.log(factor), min(se), args.reference_se)
         print(f"{v:5.0f}  " + "".join(f"{x:12.3f}" for x in se) + f"  {best:5.2f}")
+    if args.monte_carlo:
+        v, channel = speeds[0], channels[0]
+        check = monte_carlo(
+            faulty,
+            key,
+            v / 3.6,
+            channel,
+            windows=args.monte_carlo,
+            window_m=args.window_m,
+            section_m=args.section_m,
+            theta=args.theta,
+        )
+        print(
+            f"check at {v:g} km/h, {channel}, {args.monte_carlo} synthetic windows: "
+            f"a Hann-tapered fit at full resolution errs by {check['fit_mean']:+.3f} on "
+            f"average, scatter {check['fit_sd']:.3f}; the estimator's windows "
+            f"{check['estimator_mean']:+.3f}, scatter {check['estimator_sd']:.3f}, "
+            f"stated error {check['estimator_se_median']:.3f} (median)"
+        )
 
 
 if __name__ == "__main__":

@@ -67,6 +67,7 @@ CASES = [
     ("estimate HEADER_CSV --out OUT", "no samples"),
     ("estimate RECORD --out OUT --noise seat_acc=1e-6", "unknown channel 'seat_acc'"),
     ("estimate RECORD --out OUT --noise body_acc=x", "--noise 'body_acc=x': 'x' is not a number"),
+    ("estimate RECORD --out OUT --fault-window 0", "--fault-window: '0' must be 1 or more"),
     ("estimate RECORD --out OUT --calibrate 0:x", "--calibrate: '0:x': A_V 'x' is not a number"),
     (
         "estimate RECORD --out OUT --calibrate 99:0.5",

@@ -65,7 +65,11 @@ def test_the_measured_settings_of_the_example_comments_are_valid():
     example = (ROOT / "ros_pkg" / "ride_monitor.params.yaml").read_text()
     lines = [
         re.sub(r"^(\s+)# ", r"\1", line)
-        if re.match(r"^\s+# (measured[a-z0-9_.]*|section_length_m|reference_spectrum):", line)
+        if re.match(
+            r"^\s+# (measured[a-z0-9_.]*|section_length_m|reference_spectrum"
+            r"|fault_window_sections):",
+            line,
+        )
         else line
         for line in example.splitlines()
     ]

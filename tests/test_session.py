@@ -59,6 +59,7 @@ def _every_setting(tmp_path: Path) -> dict:
         "measured_channels": "",
         "section_length_m": 150.0,
         "reference_spectrum": "fra5",
+        "fault_window_sections": 3,
         "speed_hysteresis_mps": 0.2,
         "max_rate_hz": 4,  # an integer, as YAML files have it
         "input_timeout_s": 3.0,
@@ -127,6 +128,14 @@ def test_the_every_setting_file_changes_every_top_level_setting(tmp_path):
     changed = {s.name for s in SETTINGS if values[s.name] != s.default}
     # measured_channels stays empty for the prediction bag; the measured bag sets it
     assert changed == {s.name for s in SETTINGS} - {"measured_channels"}
+
+
+def test_the_fault_window_setting_is_the_estimators(tmp_path):
+    # the node and offline analysis build their estimator from the same settings
+    from ridepsd.online.session import estimator_options
+
+    values = {"fault_window_sections": 25, "params_file": _vehicle_file(tmp_path / "car.toml")}
+    assert estimator_options(MonitorConfig.from_values(values)).fault_window == 25
 
 
 def test_live_equals_offline_for_a_prediction_bag_with_every_setting_changed(tmp_path):

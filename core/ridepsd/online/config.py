@@ -171,6 +171,15 @@ SETTINGS: tuple[Setting, ...] = (
         "",
         "the spectrum measured roughness is relative to",
     ),
+    _s(
+        "fault_window_sections",
+        EstimatorOptions().fault_window,
+        "",
+        "sections the vehicle-fault tests accumulate (5 of 200 m: 1 km; with car body and "
+        "bogie sensors only, 25 sees a softer primary spring)",
+        1,
+        500,
+    ),
     # may change while running
     *(
         _s(name, default, unit, text, low, high, runtime=True)

@@ -57,7 +57,14 @@ from ridepsd.online.observer import Observation, ObserverSettings, StreamSpec
 from ridepsd.online.outputs import Output, frequency_output, prediction_outputs, section_outputs
 from ridepsd.online.predictor import Predictor, PredictorConfig, speed_grid_kmh
 
-__all__ = ["MonitorSession", "Publication", "build_predictor", "gain_source", "observer_settings"]
+__all__ = [
+    "MonitorSession",
+    "Publication",
+    "build_predictor",
+    "estimator_options",
+    "gain_source",
+    "observer_settings",
+]
 
 # the latest section estimates kept for listeners (bounded: the node runs for months)
 RECENT_ESTIMATES = 64
@@ -123,14 +130,29 @@ def _observation(config: MonitorConfig, predictor: Predictor) -> Observation | N
     if not inputs:
         return None
     gains = gain_source(predictor, inputs)
-    path = config["params_file"]
-    estimator = learned_options(
-        read_identification(path) if path else None,
-        EstimatorOptions(spectrum=config["reference_spectrum"]),
-    )
     sections = SectionOptions(section_length_m=config["section_length_m"])
-    settings = observer_settings(inputs, sections=sections, estimator=estimator)
+    settings = observer_settings(inputs, sections=sections, estimator=estimator_options(config))
     return Observation(settings, gains, predictor.params)
+
+
+def estimator_options(config: MonitorConfig) -> EstimatorOptions:
+    """The estimator ``config`` asks for: its reference spectrum and fault window, and,
+    when ``params_file`` is an identified vehicle's, that vehicle's discrepancy and fault
+    reference (:func:`~ridepsd.estimation.diagnosis.learned_options`).
+
+    Examples
+    --------
+    >>> from ridepsd.online.config import MonitorConfig
+    >>> estimator_options(MonitorConfig.from_values({"fault_window_sections": 25})).fault_window
+    25
+    """
+    path = config["params_file"]
+    return learned_options(
+        read_identification(path) if path else None,
+        EstimatorOptions(
+            spectrum=config["reference_spectrum"], fault_window=config["fault_window_sections"]
+        ),
+    )
 
 
 def observer_settings(

@@ -48,6 +48,13 @@ def add_arguments(parser) -> None:
         "calibration.json in --out and use them",
     )
     parser.add_argument("--params", help="parameter file (TOML); default: monitor parameters")
+    parser.add_argument(
+        "--fault-window",
+        type=opts.positive_int,
+        metavar="SECTIONS",
+        help="sections the vehicle-fault tests accumulate (default: the estimator's, 1 km of "
+        "200 m sections; 25 sees a softer primary spring with car body and bogie only)",
+    )
 
 
 def _parameter_key(params, model: str) -> str:
@@ -82,6 +89,8 @@ def main(args) -> int:
     params = opts.parameters(args.params, monitor_parameters)
     gains = opts.gains(args.model, params)
     options = EstimatorOptions(spectrum=args.spectrum, noise_psd=opts.noise(args.noise))
+    if args.fault_window:
+        options = dataclasses.replace(options, fault_window=args.fault_window)
     if args.params:
         identification = read_identification(args.params)
         options = learned_options(identification, options)
