@@ -696,6 +696,24 @@ def test_a_window_does_not_read_an_element_it_sees_better_stiffer_as_stiffened()
     assert 0.035 <= upward / 4000 <= 0.065
 
 
+def test_a_window_whose_minimum_lies_at_the_grids_edge_does_not_flag_that_element():
+    # the profile falls all the way to the softest factor (the element has left the bands
+    # that see it): however well the window knew it at the reference, it is not sized
+    from ridepsd.estimation.diagnosis import SectionEvidence
+
+    reference = VehicleReference(
+        se_log={"secondary_stiffness": 0.0}, elements=("secondary_stiffness",)
+    )
+    profile = 100.0 * GRID  # lowest at ln 0.3, 60 likelihood units below the reference
+    information = np.full((1, GRID.size), 1e4)  # an error of 0.01 at the reference
+    evidence = SectionEvidence(
+        profile[None], np.ones((1, GRID.size)), information, information, model=None
+    )
+    diagnosis = reference.diagnose([evidence], false_alarm=0.01)
+    assert diagnosis.diagnosable == ()
+    assert not diagnosis.flagged
+
+
 def test_the_window_minimum_follows_a_profile_that_is_not_quadratic_over_a_grid_step():
     # a Gamma likelihood in a log factor is 1e4 (e^u - 1 - u), u = x - x0: over one grid
     # step (0.1) its cubic term moves a parabola's vertex by up to 0.0017, a sixth of

@@ -37,7 +37,9 @@ An element is *diagnosable* in a window when its error at the reference (the exp
 information there, sandwich-corrected) is below ``max_se`` (default 0.25: a halving is
 then 2.8 sigma): with the car body and bogie alone the primary stiffness is barely seen.
 Taken at the reference, not at the window's estimate, the choice does not depend on
-which way this window's noise went. Windows overlap (one per section), so the
+which way this window's noise went; a window whose minimum lies at the grid's edge does
+not diagnose that element (it has moved out of the bands that see it, and a few low
+bands would decide the test). Windows overlap (one per section), so the
 false-alarm rate per window is also about the rate per section; per km of 200 m sections
 it is at most 5 times that.
 """
@@ -288,11 +290,14 @@ class VehicleReference:
             # independent of where this window's estimate happens to lie)
             null_variance = ratio[i, _ZERO] / h[i, _ZERO] if h[i, _ZERO] > 0 else np.inf
             r = float(np.interp(x, GRID, ratio[i]))  # at the window's estimate
-            variance = r / curvature if curvature > 0 else null_variance
+            variance = r / curvature if curvature > 0 else np.inf
             reference = self.se_log.get(key, 0.0) ** 2 + (self.bend_se.get(key, 0.0) * x) ** 2
             se = float(np.sqrt(variance + reference))
             gain = (total[i, _ZERO] - _value_at(total[i], x)) / max(r, 1e-12)
-            if np.sqrt(null_variance) < self.max_se:
+            # a minimum at the grid's edge (0.3 or 2.5) is beyond what the window sizes: the
+            # element has left the bands that see it, and a few low bands decide the
+            # likelihood ratio there
+            if curvature > 0 and np.sqrt(null_variance) < self.max_se:
                 diagnosable.append(key)
             z = self._change_z(total[i], ratio[i], x, se, reference)
             rows.append((key, x, se, gain, z))
