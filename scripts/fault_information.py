@@ -28,7 +28,9 @@ as the best of them.
         [--theta 0.28] [--reference-se 0.10] [--speeds-kmh 40,70,110,160,220,300]
         [--min-hz 6]  # every channel's bins from 6 Hz only: where the information lies
         [--monte-carlo 200]  # check: the scatter of a full-resolution fit of that many
-                             # synthetic windows (first speed, first channel)
+                             # synthetic windows (first speed, first channel): on
+                             # periodograms drawn by Whittle's law (the bound's own
+                             # check), on tapered records, and the estimator's
 """
 
 from __future__ import annotations
@@ -47,8 +49,7 @@ from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ, ELEMENT_SHARE, 
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import OVERSAMPLE, SectionOptions, section_spectra, window_transform
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD, RouteSection, synthesize_route
-from ridepsd.model.geometry import wheel_positions
-from ridepsd.solvers.fixed import wheel_input_transfer
+from ridepsd.solvers.fixed import fixed_transfer_functions
 
 STEP = 0.01  # ln factor step of the transfer's central difference
 FLAG_Z = float(
@@ -56,13 +57,10 @@ FLAG_Z = float(
 )
 
 
-def responses(params, frequencies_hz, speed_mps, channels) -> np.ndarray:
-    """(nf, channels) complex: each channel's response per unit irregularity at the
-    leading wheel, the wheels' delays included."""
-    t = wheel_input_transfer(params, frequencies_hz, channels)
-    lags = -np.asarray(wheel_positions(params).x_m) / speed_mps
-    e = np.exp(-2j * np.pi * frequencies_hz[:, None] * lags[None, :])
-    return np.stack([np.sum(t[c] * e, axis=1) for c in channels], axis=1)
+def gains(params, frequencies_hz, speed_mps, channels) -> np.ndarray:
+    """(nf, channels): each channel's |H|² per unit irregularity (the fixed-vehicle model)."""
+    h = fixed_transfer_functions(params, speed_mps, frequencies_hz)
+    return np.stack([np.abs(h[c]) ** 2 for c in channels], axis=1)
 
 
 def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta, min_hz=0.0) -> float:
@@ -75,15 +73,15 @@ def window_se(params, key, speed_mps, channels, *, window_m, section_m, theta, m
     f = f / duration  # a section's bins, Hz
     parts = EstimatorOptions().track.temporal_parts_per_hz(f, speed_mps)
     input_psd = theta * parts["long"] + parts["short"]
-    h = np.abs(responses(params, f, speed_mps, channels)) ** 2
-    up = np.abs(responses(apply_factors(params, {key: np.exp(STEP)}), f, speed_mps, channels))
-    down = np.abs(responses(apply_factors(params, {key: np.exp(-STEP)}), f, speed_mps, channels))
+    h = gains(params, f, speed_mps, channels)
+    up = gains(apply_factors(params, {key: np.exp(STEP)}), f, speed_mps, channels)
+    down = gains(apply_factors(params, {key: np.exp(-STEP)}), f, speed_mps, channels)
     noise = np.array([DEFAULT_NOISE_PSD[c] for c in channels])
     inside = (f[:, None] >= limits[None, :, 0]) & (f[:, None] <= limits[None, :, 1])
     # each auto-spectrum S = s |h|^2 + n; d ln S per bin in ln theta and ln factor
     spectrum = input_psd[:, None] * h + noise
     d_theta = (theta * parts["long"])[:, None] * h / spectrum
-    d_factor = input_psd[:, None] * (up**2 - down**2) / (2 * STEP) / spectrum
+    d_factor = input_psd[:, None] * (up - down) / (2 * STEP) / spectrum
     i_tt, i_tf, i_ff = (
         np.sum(inside * a * b)
         for a, b in ((d_theta, d_theta), (d_theta, d_factor), (d_factor, d_factor))
@@ -136,25 +134,25 @@ def monte_carlo(params, key, speed_mps, channel, *, windows, window_m, section_m
     fine = (f[:, None] + offsets[None, :] * fs / (OVERSAMPLE * n)).ravel()
     parts = EstimatorOptions().track.temporal_parts_per_hz(fine, speed_mps)
     grid = np.arange(-0.4, 0.4001, 0.04)
-    nll = np.zeros((periodograms.shape[0], grid.size))
-    for j, dx in enumerate(grid):
-        factors = {key: float(np.exp(dx))}
-        h = np.abs(responses(apply_factors(params, factors), fine, speed_mps, (channel,)))[:, 0]
-        a = (parts["long"] * h**2).reshape(f.size, -1) @ kernel
-        c = (parts["short"] * h**2).reshape(f.size, -1) @ kernel + noise[channel]
-        phi = np.log(np.maximum(np.mean(periodograms - c, axis=1) / np.mean(a), 1e-6))
-        for _ in range(30):  # ln theta per section, Fisher scoring
-            mu = np.exp(phi)[:, None] * a + c
-            d = np.exp(phi)[:, None] * a / mu
-            step = np.sum((periodograms / mu - 1.0) * d, axis=1) / np.sum(d**2, axis=1)
-            phi += np.clip(step, -2.0, 2.0)
-        mu = np.exp(phi)[:, None] * a + c
-        nll[:, j] = np.sum(np.log(mu) + periodograms / mu, axis=1)
-    total = nll.reshape(windows, per_window, grid.size).sum(axis=1)
-    k = np.clip(np.argmin(total, axis=1), 1, grid.size - 2)
-    rows = np.arange(windows)
-    y0, y1, y2 = total[rows, k - 1], total[rows, k], total[rows, k + 1]
-    error = grid[k] + 0.5 * 0.04 * (y0 - y2) / (y0 - 2 * y1 + y2)  # parabola's vertex
+    a, c = [], []
+    for dx in grid:
+        h = gains(apply_factors(params, {key: float(np.exp(dx))}), fine, speed_mps, (channel,))
+        a.append((parts["long"] * h[:, 0]).reshape(f.size, -1) @ kernel)
+        c.append((parts["short"] * h[:, 0]).reshape(f.size, -1) @ kernel + noise[channel])
+    error = fit_factor(periodograms, np.array(a), np.array(c), grid, per_window)
+    # the bound's own check: the same fit on periodograms drawn by Whittle's law itself
+    # (each bin its spectrum times an exponential variate, no leakage), bins untapered
+    parts = EstimatorOptions().track.temporal_parts_per_hz(f, speed_mps)
+    a, c = [], []
+    for dx in grid:
+        h = gains(apply_factors(params, {key: float(np.exp(dx))}), f, speed_mps, (channel,))
+        a.append(parts["long"] * h[:, 0])
+        c.append(parts["short"] * h[:, 0] + noise[channel])
+    zero = int(np.argmin(np.abs(grid)))
+    drawn = (theta * a[zero] + c[zero]) * np.random.default_rng(12).exponential(
+        size=periodograms.shape
+    )
+    exact = fit_factor(drawn, np.array(a), np.array(c), grid, per_window)
     # the estimator on the same record, its model exact and the reference too: each
     # window's ln factor (one window in every per_window sections: no overlap) and error
     reference = VehicleReference(se_log=dict.fromkeys(ELEMENTS, 0.0))
@@ -167,12 +165,36 @@ def monte_carlo(params, key, speed_mps, channel, *, windows, window_m, section_m
     window_x = [np.log(e.diagnosis.factors[key]) for e in ends]
     window_se = [e.diagnosis.se_log[key] for e in ends]
     return {
+        "exact_draws_sd": float(np.std(exact)),
         "fit_mean": float(np.mean(error)),
         "fit_sd": float(np.std(error)),
         "estimator_mean": float(np.mean(window_x)),
         "estimator_sd": float(np.std(window_x)),
         "estimator_se_median": float(np.median(window_se)),
     }
+
+
+def fit_factor(periodograms, a, c, grid, per_window) -> np.ndarray:
+    """Each window's maximum-likelihood ln factor (against the grid's zero) from the
+    sections' periodograms (sections, bins), the spectrum at grid point j being
+    theta a[j] + c[j] (each (bins,)), theta fitted per section; the parabola's vertex
+    through the window's three lowest grid points."""
+    nll = np.zeros((periodograms.shape[0], grid.size))
+    for j in range(grid.size):
+        phi = np.log(np.maximum(np.mean(periodograms - c[j], axis=1) / np.mean(a[j]), 1e-6))
+        for _ in range(30):  # ln theta per section, Fisher scoring
+            mu = np.exp(phi)[:, None] * a[j] + c[j]
+            d = np.exp(phi)[:, None] * a[j] / mu
+            step = np.sum((periodograms / mu - 1.0) * d, axis=1) / np.sum(d**2, axis=1)
+            phi += np.clip(step, -2.0, 2.0)
+        mu = np.exp(phi)[:, None] * a[j] + c[j]
+        nll[:, j] = np.sum(np.log(mu) + periodograms / mu, axis=1)
+    total = nll.reshape(-1, per_window, grid.size).sum(axis=1)
+    k = np.clip(np.argmin(total, axis=1), 1, grid.size - 2)
+    rows = np.arange(total.shape[0])
+    y0, y1, y2 = total[rows, k - 1], total[rows, k], total[rows, k + 1]
+    step = grid[1] - grid[0]
+    return grid[k] + 0.5 * step * (y0 - y2) / (y0 - 2 * y1 + y2)
 
 
 def power(change: float, se: float, reference_se: float) -> float:
@@ -254,7 +276,10 @@ def main():
         )
         print(
             f"check at {v:g} km/h, {channel}, {args.monte_carlo} synthetic windows: "
-            f"a Hann-tapered fit at full resolution errs by {check['fit_mean']:+.3f} on "
+            f"periodograms drawn by Whittle's law fit with a scatter of "
+            f"{check['exact_draws_sd']:.3f} (the bound's own check); "
+            f"a Hann-tapered fit of the records at full resolution errs by "
+            f"{check['fit_mean']:+.3f} on "
             f"average, scatter {check['fit_sd']:.3f}; the estimator's windows "
             f"{check['estimator_mean']:+.3f}, scatter {check['estimator_sd']:.3f}, "
             f"stated error {check['estimator_se_median']:.3f} (median)"
