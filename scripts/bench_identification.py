@@ -91,13 +91,7 @@ def main():
             )
             section_cpu.append(time.process_time() - start)
             start = time.process_time()
-            evidence = options.reference.evidence(
-                section,
-                gains,
-                found.params,
-                options,
-                bands={n: f.bands for n, f in estimate.channels.items()},
-            )
+            evidence = options.reference.evidence(section, gains, found.params, options)
             evidence_cpu.append(time.process_time() - start)
             window = [e.evidence for e in previous[-4:]] + [evidence]
             start = time.process_time()

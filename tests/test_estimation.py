@@ -22,7 +22,12 @@ from ridepsd.estimation.records import (
     record_from_samples,
     write_csv,
 )
-from ridepsd.estimation.roughness import EstimatorOptions, calibrate, estimate_section
+from ridepsd.estimation.roughness import (
+    EstimatorOptions,
+    calibrate,
+    channel_bands,
+    estimate_section,
+)
 from ridepsd.estimation.route import estimate_record, estimate_sections
 from ridepsd.estimation.spectra import SectionOptions, WelchCovariance, section_spectra
 from ridepsd.estimation.synthesis import (
@@ -167,6 +172,43 @@ def test_band_variance_of_white_noise_matches_its_degrees_of_freedom():
     # 300 sections: the sample variance is within 3 x sqrt(2 / 299) = 25 % of the truth
     assert means.var() == pytest.approx(variance, rel=0.25)
     assert means.mean() == pytest.approx(2.0 / fs, rel=0.02)  # 2 % = 3 standard errors
+
+
+def test_two_channels_on_one_grid_decorrelate_where_their_gains_ratio_changes():
+    # one irregularity through a flat gain and through f^4 (an acceleration's slope
+    # against a displacement's): across the Hann kernel of the third bin (1-5 bins) the
+    # ratio changes 600-fold, so the two periodograms weigh the input's lines differently.
+    # The model's correlation of their one-bin bands (statistics of the zero-phase
+    # cross-spectrum sqrt(S_a S_b)) against that of 300 sections drawn: each empirical
+    # correlation known to (1 - rho^2) / sqrt(300), 0.02 here; fully coherent (the
+    # geometric mean of the two covariances) would say 1.
+    from ridepsd.estimation.models import UnitGains
+    from ridepsd.estimation.roughness import band_covariance
+
+    f = np.geomspace(0.1, 400.0, 2000)
+    unit = UnitGains(30.0, f, {"bogie1_acc": np.ones_like(f), "wheel1_acc": (f / 10.0) ** 4})
+    route = [RouteSection(30.0, 1.0)] * 300
+    record, _ = synthesize_route(
+        route, lambda speed: unit, channels=("bogie1_acc", "wheel1_acc"), sample_rate_hz=512.0
+    )
+    options = EstimatorOptions(
+        resolved_bands=True,
+        band_limits_hz={"bogie1_acc": (0.1, 20.0), "wheel1_acc": (0.1, 20.0)},
+    )
+    measured, model = [], None
+    for section in section_spectra(record):
+        bands = [
+            channel_bands(section.spectra[name], unit, options, 0.6)[:3]
+            for name in ("bogie1_acc", "wheel1_acc")
+        ]
+        measured.append([b.measured for b in bands[0] + bands[1]])
+        if model is None:
+            cov = band_covariance(bands[0] + bands[1], 1.0)
+            model = cov / np.sqrt(np.outer(np.diag(cov), np.diag(cov)))
+    empirical = np.corrcoef(np.array(measured).T)
+    for k in range(3):  # bins 3, 4, 5 of both channels
+        assert model[k, 3 + k] == pytest.approx(empirical[k, 3 + k], abs=0.06)
+    assert model[0, 3] < 0.9 and empirical[0, 3] < 0.9
 
 
 # --- roughness: statistics tier ----------------------------------------------------------

@@ -22,6 +22,7 @@ from ridepsd.app.cli import main
 from ridepsd.errors import IdentificationWarning
 from ridepsd.estimation.diagnosis import (
     _ZERO,
+    ELEMENTS,
     GRID,
     VehicleReference,
     _persistent_variance,
@@ -514,6 +515,36 @@ def test_a_degraded_damper_is_flagged_named_and_sized(car, learned, element, fac
     assert len(holds) >= 0.8 * len(named)
     # the roughness estimated with the changed element: not dragged by the fault
     assert abs(np.mean(_error_db(route, truth))) < 0.3
+
+
+def test_the_car_body_and_bogie_alone_see_a_softer_primary_spring():
+    # primary stiffness x 0.7 at 190 km/h with the car body and bogie only, against the
+    # drawing's car known to 0.02: the spring moves the bogie's response in its lowest
+    # bins (2-6 Hz), below where one-third-octave bands hold a 25 m segment's bin, so the
+    # fault window's bands resolve single bins there (a window's error 0.07; with the
+    # octave bands alone 0.10, half the windows flagged). 20 windows of 1 km: 16 flagged
+    # at least, named right, the factor's 95 % interval holding 0.7 in 80 % of them.
+    from ridepsd.estimation.models import fixed_gains
+
+    params = monitor_parameters()
+    channels = ("body_acc", "bogie1_acc")
+    noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
+    record, _ = synthesize_route(
+        [RouteSection(190 / 3.6, 0.3)] * 24,
+        fixed_gains(apply_factors(params, {"primary_stiffness": 0.7})),
+        channels=channels,
+        noise_psd=noise,
+        seed=3,
+    )
+    reference = VehicleReference(se_log=dict.fromkeys(ELEMENTS, 0.02))
+    options = EstimatorOptions(noise_psd=noise, reference=reference)
+    route = estimate_sections(section_spectra(record), fixed_gains(params), params, options=options)
+    windows = [s for s in route.sections if s.fault_sections >= 5]
+    flagged = [s for s in windows if s.fault]
+    assert len(windows) == 20 and len(flagged) >= 16
+    assert all(s.diagnosis.element == "primary_stiffness" for s in flagged)
+    holds = [s for s in flagged if s.diagnosis.low <= 0.7 <= s.diagnosis.high]
+    assert len(holds) >= 0.8 * len(flagged)
 
 
 def test_online_observation_names_the_element_and_the_node_publishes_it(car, learned):

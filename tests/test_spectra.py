@@ -112,3 +112,23 @@ def test_fractional_octave_bands_halve_the_one_third_octave_bands():
     np.testing.assert_allclose(sixths[1::2, 1], thirds[:, 1], rtol=1e-12)
     np.testing.assert_allclose(sixths[1:, 0], sixths[:-1, 2], rtol=1e-12)
     np.testing.assert_allclose(sixths[:, 2] / sixths[:, 0], 10 ** (1 / 20), rtol=1e-12)
+
+
+def test_bin_resolved_bands_give_each_low_bin_its_own_band_and_lose_none():
+    # below 4.3 bins from zero a one-third-octave band is narrower than a bin; there each
+    # bin gets its own band, the octave bands take over edge to edge, and every bin from
+    # the lower limit up lies in exactly one band
+    from ridepsd.estimation.spectra import bin_resolved_bands, fractional_octave_bands
+
+    df = 1.3
+    bands = bin_resolved_bands(2.0 * df, 60.0, df)
+    np.testing.assert_allclose(bands[1:, 0], bands[:-1, 2], rtol=1e-12)
+    bins = np.arange(2, int(bands[-1, 2] / df)) * df
+    members = (bins[:, None] >= bands[None, :, 0]) & (bins[:, None] < bands[None, :, 2])
+    assert np.all(members.sum(axis=1) == 1)
+    np.testing.assert_allclose(bands[:3, 1], [2 * df, 3 * df, 4 * df], rtol=1e-12)
+    octave = bands[np.abs(bands[:, 1] / df - np.round(bands[:, 1] / df)) > 1e-9]
+    assert octave.shape[0] >= 10 and np.all(octave[:, 2] - octave[:, 0] >= df)
+    # from an octave band's lower edge, with bins finer than every band: the octave bands
+    fine = bin_resolved_bands(2.238, 60.0, 0.01)  # the 2.51 Hz band starts at 2.2387
+    np.testing.assert_array_equal(fine, fractional_octave_bands(2.238, 60.0))

@@ -5,7 +5,11 @@ inverts is the reference car. In service a damper or a spring degrades: one elem
 value moves while the roughness keeps changing section by section. For each element e
 of :data:`ELEMENTS` and each factor on a grid of ln factors x (:data:`GRID`), every
 section's bands give the Gamma negative log-likelihood with the section's roughness
-profiled out (its own best theta; :class:`SectionEvidence`). Over a window of sections
+profiled out (its own best theta; :class:`SectionEvidence`). These bands resolve single
+Welch bins where a one-third-octave band would hold fewer
+(:attr:`~ridepsd.estimation.roughness.EstimatorOptions.resolved_bands`): a softer
+primary spring moves the bogie's response most at 2-6 Hz, the first two or three bins
+of a 25 m segment at speed, which the octave bands do not reach. Over a window of sections
 (default 5 of 200 m: 1 km) the profiles add up:
 
 - **estimate**: x_e = the window's minimum (the cubic through the four grid points
@@ -234,14 +238,15 @@ class VehicleReference:
             self._grids[key] = TransferGrid(params, tuple(channels))
         return self._grids[key]
 
-    def evidence(self, section, gains, params, options, bands=None) -> SectionEvidence | None:
-        """The :class:`SectionEvidence` of ``section`` (None without usable bands);
-        ``bands``: the estimator's bands of the section per channel, when computed."""
+    def evidence(self, section, gains, params, options) -> SectionEvidence | None:
+        """The :class:`SectionEvidence` of ``section`` (None without usable bands), on
+        bands that resolve every Welch bin at the low end (``resolved_bands``)."""
         channels = tuple(c for c in section.spectra if c in CHANNEL_NAMES)
         if not channels:
             return None
         transfer = self._transfer(params, channels)
-        model = SectionModel(section, gains, transfer, options, params, bands=bands)
+        resolved = dataclasses.replace(options, resolved_bands=True)
+        model = SectionModel(section, gains, transfer, resolved, params)
         if not model.channels:
             return None
         measured = np.concatenate([c.measured for c in model.channels.values()])

@@ -22,8 +22,8 @@ not independent and the likelihood above counts the same randomness several time
 (a composite likelihood). Its covariance is the sandwich (H + P)^-1 (J + P) (H + P)^-1:
 H the likelihood's Fisher information, P the prior's precision, J = sum_s G_s^T Sigma_s
 G_s the variance of the score with the bands' covariance Sigma_s (Welch tables of the
-estimator; two channels on one bin grid fully coherent, on different grids the common
-band with the smaller of the two relative variances; :func:`section_covariance`).
+estimator, the cross-channel ones of one irregularity through both channels' gains;
+:func:`section_covariance`).
 
 **Identifiability.** A parameter whose posterior variance is not below
 ``identifiable_ratio`` times its prior variance is reported as not identifiable, with
@@ -445,27 +445,26 @@ def section_covariance(
     ``discrepancy`` ({channel: tau}) each band's variance gains tau² mu².
 
     The estimator's Welch tables at the base give each channel's covariance and, on one
-    bin grid, the cross-channel one (fully coherent); two channels on different grids
-    share the common band's smaller relative variance (one irregularity seen through two
-    windows). Scaled to ``mu`` by the ratio of the band means to the base's."""
-    bands, base_mu, scale, grids, centres = [], [], [], [], []
+    bin grid, the cross-channel one (the statistics of their cross-spectrum,
+    :meth:`~ridepsd.estimation.spectra.WelchCovariance.coherent_with`). Two channels on
+    different grids (one irregularity seen through two windows) correlate their bands'
+    relative spreads by the share of frequency the bands have in common, overlap /
+    sqrt(width_i width_j): 1 for one band of both, 1 / sqrt(2) for one bin inside a bin
+    twice as wide. Scaled to ``mu`` by the ratio of the band means to the base's."""
+    bands, scale, grids = [], [], []
     for name, c in model.channels.items():
         bands += list(c.bands)
-        base = theta * c.base_long + c.base_short + c.noise
-        base_mu.append(base)
-        scale.append(mu[name] / base)
+        scale.append(mu[name] / (theta * c.base_long + c.base_short + c.noise))
         spectrum = c.bands[0].covariance.spectrum
         grids += [(spectrum.nperseg, spectrum.sample_rate_hz)] * len(c.bands)
-        centres += [round(b.centre_hz, 6) for b in c.bands]
-    base_mu = np.concatenate(base_mu)
     cov = band_covariance(bands, theta)
-    relative = np.diag(cov) / base_mu**2
-    n = len(bands)
-    for i in range(n):
-        for j in range(i + 1, n):
-            if grids[i] != grids[j] and centres[i] == centres[j]:
-                value = np.sqrt(relative[i] * relative[j]) * base_mu[i] * base_mu[j]
-                cov[i, j] = cov[j, i] = value
+    sd = np.sqrt(np.diag(cov))
+    lower = np.array([b.lower_hz for b in bands])
+    upper = np.array([b.upper_hz for b in bands])
+    overlap = np.clip(np.minimum.outer(upper, upper) - np.maximum.outer(lower, lower), 0.0, None)
+    shared = overlap / np.sqrt(np.outer(upper - lower, upper - lower)) * np.outer(sd, sd)
+    grid = np.unique(np.array(grids), axis=0, return_inverse=True)[1].ravel()
+    cov = np.where(grid[:, None] != grid[None, :], shared, cov)
     r = np.concatenate(scale)
     cov = cov * np.outer(r, r)
     if discrepancy:

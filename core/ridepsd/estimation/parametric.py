@@ -315,7 +315,6 @@ class SectionModel:
         transfer: TransferGrid,
         options: EstimatorOptions | None = None,
         params: ModelParameters | None = None,
-        bands: dict | None = None,
     ):
         options = options or EstimatorOptions()
         params = params or transfer.base
@@ -327,12 +326,9 @@ class SectionModel:
         for name, spectrum in section.spectra.items():
             if name not in transfer.channels:
                 continue
-            if bands is not None and name in bands:
-                found = list(bands[name])
-            else:
-                found = channel_bands(
-                    spectrum, gains(spectrum.speed_mps), options, params.track.sleeper_spacing_m
-                )
+            found = channel_bands(
+                spectrum, gains(spectrum.speed_mps), options, params.track.sleeper_spacing_m
+            )
             if not found:
                 continue
             lags = wheel_positions(transfer.base).time_lags_s(spectrum.speed_mps)

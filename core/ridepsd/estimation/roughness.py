@@ -45,6 +45,7 @@ from ridepsd.estimation.spectra import (
     SectionSpectra,
     WelchCovariance,
     WelchSpectrum,
+    bin_resolved_bands,
     fractional_octave_bands,
 )
 from ridepsd.model.channels import AXLE_BOX_CHANNELS, BOGIE_CHANNELS, CAR_BODY_CHANNELS
@@ -123,6 +124,12 @@ class EstimatorOptions:
     bands_per_decade : int
         Band density: 10, one-third-octave bands (the estimator's); the identification
         uses narrower ones (:attr:`ridepsd.estimation.identify.IdentifyOptions.bands_per_decade`).
+    resolved_bands : bool
+        Below the frequency where a fractional-octave band is one Welch bin wide, one
+        band per bin (:func:`~ridepsd.estimation.spectra.bin_resolved_bands`),
+        ``min_bins`` ignored: every bin the Welch estimate resolves from the third (the
+        fault evidence's bands, where an element's signature lies in the few lowest
+        bins; the roughness estimate keeps the octave bands of two bins or more).
     """
 
     spectrum: str = "fra4"
@@ -138,6 +145,7 @@ class EstimatorOptions:
     fault_window: int = 5
     min_bins: int = 2
     bands_per_decade: int = 10
+    resolved_bands: bool = False
     reference: object | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -335,9 +343,13 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
     df = spectrum.resolution_hz
     lo, hi = options.band_limits_hz.get(name, (1.0, 0.4 * spectrum.sample_rate_hz))
     lo, hi = max(lo, 3 * df), min(hi, 0.4 * spectrum.sample_rate_hz)
-    bands = (
-        fractional_octave_bands(lo, hi, options.bands_per_decade) if hi > lo else np.empty((0, 3))
-    )
+    min_bins = 1 if options.resolved_bands else options.min_bins
+    if hi <= lo:
+        bands = np.empty((0, 3))
+    elif options.resolved_bands:
+        bands = bin_resolved_bands(lo, hi, df, options.bands_per_decade)
+    else:
+        bands = fractional_octave_bands(lo, hi, options.bands_per_decade)
     if bands.size == 0:
         return []
     last_bin = int(np.searchsorted(f, bands[-1, 2]))
@@ -351,7 +363,7 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
     parts = options.track.temporal_parts_per_hz(np.where(positive, fine, 1.0), spectrum.speed_mps)
     scaled = np.where(positive, gain * unit * parts["long"], 0.0)
     fixed = np.where(positive, gain * unit * parts["short"] + noise, 0.0)
-    covariance = WelchCovariance(spectrum, scaled, fixed, last_bin)
+    covariance = WelchCovariance(spectrum, scaled, fixed, last_bin, noise=noise)
     configured = _banded(covariance.pair_sums(1.0))
     passing = spectrum.speed_mps / spacing_m
     nearest = np.abs(f - passing * np.maximum(np.round(f / passing), 1.0))
@@ -360,7 +372,7 @@ def channel_bands(spectrum: WelchSpectrum, gains, options: EstimatorOptions, spa
     rows = []
     for lower, centre, upper in bands:
         bins = np.flatnonzero((f >= lower) & (f < upper) & usable)
-        if bins.size < options.min_bins:
+        if bins.size < min_bins:
             continue
         a_long = float(covariance.expected_scaled[bins].mean())
         a_short = float(covariance.expected_fixed[bins].mean()) - noise
@@ -472,10 +484,11 @@ def _membership(bands, rows: int) -> np.ndarray:
 def band_covariance(bands, theta: float) -> np.ndarray:
     """Covariance of the band means (n_bands, n_bands) at roughness scale ``theta``
     (:class:`ridepsd.estimation.spectra.WelchCovariance`): M D M^T per pair of bin grids.
-    Bands of two channels on the same bin grid are taken as fully coherent (one
-    irregularity drives both: the geometric mean of their covariances), on different grids
-    as independent. A band whose expected value differs from its Welch table's (the
-    parts scaled for another parameter set) keeps the table's relative covariance; each
+    Bands of two channels on the same bin grid share one irregularity
+    (:meth:`~ridepsd.estimation.spectra.WelchCovariance.coherent_with`), on different
+    grids they are taken as independent here. A band whose expected value differs from
+    its Welch table's (the parts scaled for another parameter set) keeps the table's
+    relative covariance; each
     band's model discrepancy (:attr:`BandFit.discrepancy`) adds tau² mu² to its
     variance."""
     groups: dict[int, list[int]] = {}
@@ -492,8 +505,7 @@ def band_covariance(bands, theta: float) -> np.ndarray:
                 sa, sb = first[key_a].spectrum, first[key_b].spectrum
                 if (sa.nperseg, sa.sample_rate_hz) != (sb.nperseg, sb.sample_rate_hz):
                     continue
-                rows = min(table.shape[0], tables[key_b].shape[0])
-                table = np.sqrt(table[:rows] * tables[key_b][:rows])
+                table = first[key_a].coherent_with(first[key_b]).pair_sums(theta)
             dense = _banded(table)
             a, b = groups[key_a], groups[key_b]
             m_a = _membership([bands[k] for k in a], dense.shape[0])
@@ -581,8 +593,7 @@ def estimate_section(
         # two families of tests (weighted Bonferroni): the elements' factors at
         # ELEMENT_SHARE of the false-alarm rate, the channels' agreement (a net for what
         # no element explains) at the rest
-        bands = {name: fit.bands for name, fit in fits.items()}
-        evidence = options.reference.evidence(section, gains, params, options, bands=bands)
+        evidence = options.reference.evidence(section, gains, params, options)
         evidence_window = [e.evidence for e in window] + [evidence]
         rate = ELEMENT_SHARE * options.fault_false_alarm
         diagnosis = options.reference.diagnose(evidence_window, rate)

@@ -42,6 +42,7 @@ __all__ = [
     "SectionSpectra",
     "WelchCovariance",
     "WelchSpectrum",
+    "bin_resolved_bands",
     "channel_spectrum",
     "fractional_octave_bands",
     "section_spectra",
@@ -167,10 +168,18 @@ class WelchCovariance:
         The two parts of the PSD on :meth:`WelchSpectrum.fine_frequencies_hz`
         (``last_bin``), (m/s²)²/Hz.
     last_bin : int
+    noise : float
+        The white sensor noise floor included in ``fixed``, (m/s²)²/Hz: the part another
+        channel does not share (:meth:`coherent_with`).
     """
 
-    def __init__(self, spectrum: WelchSpectrum, scaled, fixed, last_bin: int):
+    def __init__(self, spectrum: WelchSpectrum, scaled, fixed, last_bin: int, noise: float = 0.0):
         self.spectrum = spectrum
+        self.scaled = np.asarray(scaled, dtype=float)
+        self.fixed = np.asarray(fixed, dtype=float)
+        self.last_bin = int(last_bin)
+        self.noise = float(noise)
+        self._cross: dict = {}
         w = window_transform(spectrum.nperseg)
         half = KERNEL_BINS * OVERSAMPLE
         k = np.arange(-half, half + 1)
@@ -195,6 +204,30 @@ class WelchCovariance:
         self._counts = counts / float(spectrum.segments) ** 2
         self.shifts = shifts
         self._last = None
+
+    def coherent_with(self, other: WelchCovariance) -> WelchCovariance:
+        """The statistics between this channel's bins and ``other``'s, on the same bin
+        grid, both driven by one irregularity through gains without phase (the
+        statistics tier's channels, y_c = irfft(sqrt(G_c) X)): their cross-spectrum is
+        sqrt(S_a S_b) of the signal parts, the sensor noise excluded, and its
+        :meth:`pair_sums` are Cov(P_a(i), P_b(i + d)). Where the two gains' ratio
+        changes across the window's kernel (the lowest bins) the two periodograms weigh
+        the input's lines differently and decorrelate; the geometric mean of the two
+        channels' own covariances would call them fully coherent there."""
+        key = id(other)
+        if key not in self._cross or self._cross[key][0] is not other:
+            last = min(self.last_bin, other.last_bin)
+            n = OVERSAMPLE * last + 2 * KERNEL_BINS * OVERSAMPLE + 1
+            signal_a = np.clip(self.fixed[:n] - self.noise, 0.0, None)
+            signal_b = np.clip(other.fixed[:n] - other.noise, 0.0, None)
+            cross = WelchCovariance(
+                self.spectrum,
+                np.sqrt(self.scaled[:n] * other.scaled[:n]),
+                np.sqrt(signal_a * signal_b),
+                last,
+            )
+            self._cross[key] = (other, cross)
+        return self._cross[key][1]
 
     def expected(self, theta: float) -> np.ndarray:
         """Expected Welch value at every bin 0..last_bin."""
@@ -372,3 +405,35 @@ def fractional_octave_bands(f_lo_hz: float, f_hi_hz: float, per_decade: int = 10
     lower, upper = centre / half, centre * half
     inside = (lower >= f_lo_hz) & (upper <= f_hi_hz)
     return np.column_stack([lower, centre, upper])[inside]
+
+
+def bin_resolved_bands(
+    f_lo_hz: float, f_hi_hz: float, resolution_hz: float, per_decade: int = 10
+) -> np.ndarray:
+    """Fractional-octave bands inside [f_lo, f_hi] where they are at least one Welch bin
+    wide, and one band per bin below: (n, 3) rows of (lower edge, centre, upper edge), Hz.
+
+    A fractional-octave band is narrower than a bin below about ``per_decade / ln 10``
+    bins (4.3 for one-third octaves), where a band of one bin is the finest the Welch
+    estimate resolves: these bands keep every bin from ``f_lo`` up. The bin bands' edges
+    lie half a bin either side of the bins (centres k * ``resolution_hz``); the last one
+    ends where the first octave band begins, so that every bin belongs to one band.
+
+    Examples
+    --------
+    >>> bin_resolved_bands(2.0, 10.0, 1.0).round(2)
+    array([[1.5 , 2.  , 2.5 ],
+           [2.5 , 3.  , 3.5 ],
+           [3.5 , 4.  , 4.47],
+           [4.47, 5.01, 5.62],
+           [5.62, 6.31, 7.08],
+           [7.08, 7.94, 8.91]])
+    """
+    octave = fractional_octave_bands(f_lo_hz, f_hi_hz, per_decade)
+    octave = octave[octave[:, 2] - octave[:, 0] >= resolution_hz]
+    start = octave[0, 0] if octave.size else f_hi_hz
+    k = np.arange(np.ceil(f_lo_hz / resolution_hz), np.ceil(start / resolution_hz))
+    centre = k * resolution_hz
+    lower = centre - 0.5 * resolution_hz
+    upper = np.append(lower[1:], start)[: k.size]
+    return np.vstack([np.column_stack([lower, centre, upper]), octave])
