@@ -8,8 +8,9 @@ section's bands give the Gamma negative log-likelihood with the section's roughn
 profiled out (its own best theta; :class:`SectionEvidence`). These bands resolve single
 Welch bins where a one-third-octave band would hold fewer
 (:attr:`~ridepsd.estimation.roughness.EstimatorOptions.resolved_bands`): a softer
-primary spring moves the bogie's response most at 2-6 Hz, the first two or three bins
-of a 25 m segment at speed, which the octave bands do not reach. Over a window of sections
+primary spring moves the bogie's response most at 2-6 Hz, where at speed a 25 m
+segment's bins (2.1 Hz apart at 190 km/h) are too few for octave bands of two bins.
+Over a window of sections
 (default 5 of 200 m: 1 km) the profiles add up:
 
 - **estimate**: x_e = the window's minimum (the cubic through the four grid points

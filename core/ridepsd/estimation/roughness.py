@@ -488,9 +488,8 @@ def band_covariance(bands, theta: float) -> np.ndarray:
     (:meth:`~ridepsd.estimation.spectra.WelchCovariance.coherent_with`), on different
     grids they are taken as independent here. A band whose expected value differs from
     its Welch table's (the parts scaled for another parameter set) keeps the table's
-    relative covariance; each
-    band's model discrepancy (:attr:`BandFit.discrepancy`) adds tau² mu² to its
-    variance."""
+    relative covariance; each band's model discrepancy (:attr:`BandFit.discrepancy`)
+    adds tau² mu² to its variance."""
     groups: dict[int, list[int]] = {}
     for k, band in enumerate(bands):
         groups.setdefault(id(band.covariance), []).append(k)
