@@ -36,4 +36,4 @@ ride_monitor:
     # measured.wheel1_acc.noise_psd: 1.0e-4    # (m/s^2)^2/Hz
     # section_length_m: 200.0
     # reference_spectrum: "fra4"
-    # fault_window_sections: 5                 # 25 with car body + bogie only (docs/estimation.md)
+    # fault_window_sections: 5                 # 1 km; longer sees smaller changes (docs/estimation.md)

@@ -103,6 +103,12 @@ def scores(estimates, truth, fault_truth=None, window=5) -> dict:
         holds = [e for e in named if e.diagnosis.low <= factor <= e.diagnosis.high]
         rows["fault"] = {
             "windows": len(windows),
+            "counts": {
+                "windows": len(windows),
+                "flagged": len(flagged),
+                "named_right": len(named),
+                "factor_interval_holds": len(holds),
+            },
             "flagged": len(flagged) / max(len(windows), 1),
             "named_right": len(named) / max(len(flagged), 1),
             "factor_interval_holds": len(holds) / max(len(named), 1),
@@ -258,10 +264,21 @@ def main():
             for band in [*SPEED_BANDS, "all"]
         }
         if "fault" in rows[0][case]:
-            summary[case]["fault"] = {
-                key: float(np.mean([r[case]["fault"][key] for r in rows]))
-                for key in ("flagged", "named_right", "factor_interval_holds")
+            # pooled over the cars: flagged of all windows, named of all flagged, holding
+            # of all named (a car without a flag adds nothing to the last two)
+            counts = {
+                key: sum(r[case]["fault"]["counts"][key] for r in rows)
+                for key in ("windows", "flagged", "named_right", "factor_interval_holds")
             }
+            summary[case]["fault"] = {
+                key: counts[key] / counts[of] if counts[of] else None
+                for key, of in (
+                    ("flagged", "windows"),
+                    ("named_right", "flagged"),
+                    ("factor_interval_holds", "named_right"),
+                )
+            }
+            summary[case]["fault"]["counts"] = counts
             for key in ("element_factor_median", "element_se_log_median"):
                 summary[case]["fault"][key] = float(
                     np.median([r[case]["fault"][key] for r in rows])

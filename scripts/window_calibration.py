@@ -39,7 +39,7 @@ from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 
-# a factor beyond ln 1.1 by this many standard errors is flagged at the default rate
+# a factor beyond the tolerance by this many standard errors is flagged at the default rate
 # (the elements' share of it, Bonferroni over the elements; one-sided): 2.88
 FLAG_Z = float(
     scipy.stats.norm.isf(ELEMENT_SHARE * EstimatorOptions().fault_false_alarm / len(ELEMENTS))

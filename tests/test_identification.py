@@ -495,8 +495,8 @@ def test_no_healthy_section_of_the_learned_car_is_flagged(healthy):
 
 
 def test_a_harmless_stiffness_change_is_not_flagged(car, learned):
-    # secondary stiffness x 1.05: within a car's tolerances, below the 10 % change a
-    # fault must exceed
+    # secondary stiffness x 1.05: at the 5 % change a fault must exceed, so flagged at
+    # most at the false-alarm rate (and the window's error there is about 0.2)
     route, _ = _run(apply_factors(car, {"secondary_stiffness": 1.05}), learned, _route(4), 31)
     assert not any(s.fault for s in route.sections)
 
@@ -683,7 +683,7 @@ def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference(
 
 def test_a_flag_names_an_element_whose_change_is_significant():
     # the primary damping explains the window better (likelihood gain 450: a factor of
-    # 1.03 known to 0.1 %) but lies within the 10 % tolerance; the secondary stiffness
+    # 1.03 known to 0.1 %) but lies within the 5 % tolerance; the secondary stiffness
     # reads 2.0 with an error of 0.1, six errors beyond it: the flag names the stiffness
     from ridepsd.estimation.diagnosis import SectionEvidence
 

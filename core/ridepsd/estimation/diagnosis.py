@@ -26,13 +26,13 @@ Over a window of sections
   the reference's own error (its identified standard error with the rest of the car held,
   the prior's when it was not identified) and kappa_e |x_e|, what the other parameters'
   errors do to a change that large (``VehicleReference.bend_se``);
-- **test**: a change counts when |x_e| exceeds ``min_change`` (default ln 1.1: smaller
-  changes are within a vehicle's tolerances) by more than z sigma, one-sided, z at the
-  false-alarm rate Bonferroni-divided over the elements. The window's part of sigma is
-  taken from the likelihood ratio against the tolerance's edge, not from the curvature
-  at x_e: an element the window sees better the further it moves (the secondary spring:
-  a stiffer one lifts the car body's bounce into the bands it sees) would otherwise
-  read its own upward noise as a change;
+- **test**: a change counts when |x_e| exceeds ``min_change`` (default ln 1.05: a 5 %
+  change is harmless and flagged at most at the false-alarm rate) by more than z sigma,
+  one-sided, z at the false-alarm rate Bonferroni-divided over the elements. The
+  window's part of sigma is taken from the likelihood ratio against the tolerance's
+  edge, not from the curvature at x_e: an element the window sees better the further
+  it moves (the secondary spring: a stiffer one lifts the car body's bounce into the
+  bands it sees) would otherwise read its own upward noise as a change;
 - **naming**: the element whose factor explains the window best (largest likelihood
   gain, sandwich-corrected) among those whose change test passes (among all diagnosable
   ones when none does); its factor and 95 % interval are reported, and the
@@ -194,7 +194,9 @@ class VehicleReference:
         :attr:`~ridepsd.estimation.identify.VehicleIdentification.change_bend_se`).
     elements : tuple of str
     min_change : float
-        ln factor below which a change is not a fault.
+        ln factor below which a change is not a fault (ln 1.05: the largest change taken
+        as harmless; a change of exactly that size is flagged at most at the false-alarm
+        rate, a larger one the more often the further it lies beyond).
     max_se : float
         An element with a larger window error is not diagnosable there.
     level : float
@@ -211,7 +213,7 @@ class VehicleReference:
     se_log: dict
     bend_se: dict = field(default_factory=dict)
     elements: tuple = ELEMENTS
-    min_change: float = float(np.log(1.1))
+    min_change: float = float(np.log(1.05))
     max_se: float = 0.25
     level: float = 0.95
     _grids: dict = field(default_factory=dict, repr=False, compare=False)

@@ -175,8 +175,8 @@ SETTINGS: tuple[Setting, ...] = (
         "fault_window_sections",
         EstimatorOptions().fault_window,
         "",
-        "sections the vehicle-fault tests accumulate (5 of 200 m: 1 km; with car body and "
-        "bogie sensors only, 25 sees a softer primary spring)",
+        "sections the vehicle-fault tests accumulate (5 of 200 m: 1 km; a longer window "
+        "sees smaller changes and reports them later)",
         1,
         500,
     ),
