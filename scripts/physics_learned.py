@@ -31,6 +31,8 @@ from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.route import estimate_sections
 from ridepsd.estimation.spectra import section_spectra
 
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "physics_mismatched"
+
 
 def scores(route, meta, fault=None) -> dict:
     truth = meta["truth"]
@@ -74,11 +76,24 @@ def scores(route, meta, fault=None) -> dict:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--data", default="tests/data/physics_mismatched")
+    parser.add_argument("--data", default=str(DATA))
     parser.add_argument("--channels", default="body_acc,bogie1_acc,wheel1_acc")
     args = parser.parse_args()
     data = Path(args.data)
     channels = tuple(args.channels.split(","))
+    if not all(
+        (data / f"{name}.{ext}").is_file()
+        for name in ("reference", "route")
+        for ext in ("json", "npz")
+    ):
+        parser.error(
+            f"--data {args.data}: no physics-tier simulation there (reference and route "
+            ".json / .npz, written by scripts/physics_ground_truth.py)"
+        )
+    with np.load(data / "reference.npz") as archive:
+        missing = [c for c in channels if c not in archive.files]
+    if missing:
+        parser.error(f"--channels: {', '.join(missing)} not recorded in {data / 'reference.npz'}")
     reference, meta = load_npz(data / "reference", channels)
     noise = {c: meta["noise_psd"][c] for c in channels}
     estimator = EstimatorOptions(noise_psd=noise)
