@@ -615,6 +615,26 @@ def test_the_window_error_is_the_score_variance_at_the_factor_it_is_taken(car, l
     assert one_section[i, k] != pytest.approx(one_section[i, _ZERO], rel=0.05)
 
 
+def test_the_bands_covariance_across_two_bin_grids_is_positive_semidefinite(car, learned):
+    # the car body's 50 m segments and the bogie's and axle box's 25 m ones: their bands
+    # correlated by shared frequency, each grid's own by its Welch table. A covariance
+    # has no negative variance in any direction; the round-off of a 60 x 60
+    # eigendecomposition is about 1e-15 of the largest eigenvalue
+    from ridepsd.estimation.identify import section_covariance
+
+    gains, params, options = learned
+    spectra, _ = _measure(car, _route(1, (40.0,)), 52)
+    evidence = options.reference.evidence(spectra[0], gains, params, options)
+    grids = {ch.bands[0].covariance.spectrum.nperseg for ch in evidence.model.channels.values()}
+    assert len(grids) == 2
+    theta = float(evidence.thetas[0, _ZERO])
+    a, c = evidence.model.parts_many([{}])
+    sizes = np.cumsum([ch.measured.size for ch in evidence.model.channels.values()])[:-1]
+    means = dict(zip(evidence.model.channels, np.split(theta * a[0] + c[0], sizes), strict=True))
+    values = np.linalg.eigvalsh(section_covariance(evidence.model, theta, means))
+    assert values[0] >= -1e-12 * values[-1]
+
+
 def test_the_model_discrepancy_is_shared_by_a_windows_sections_at_one_speed():
     # per band, the two sections at 30 m/s share one discrepancy (their scores add
     # before squaring), the one at 60 m/s (ln 2 apart, beyond the 0.1 scale) has its own;
@@ -679,6 +699,23 @@ def test_a_halving_is_known_less_well_than_a_small_change_against_one_reference(
     # sqrt(0.01² + 0.01² + (0.05 ln f)²): 0.0151 at 0.9, 0.0374 at 0.5
     assert small.se_log["primary_damping"] == pytest.approx(0.0151, abs=1e-4)
     assert halved.se_log["primary_damping"] == pytest.approx(0.0374, abs=1e-4)
+
+
+@pytest.mark.parametrize(("factor", "flagged"), [(1.045, False), (0.96, False), (1.08, True)])
+def test_a_change_within_five_percent_is_not_a_fault_however_well_it_is_seen(factor, flagged):
+    # a window that knows the primary damping to 0.5 % (ln-factor error 0.005, exact
+    # reference): 4.5 % and 4 % are inside the harmless 5 %, 8 % is 5.7 errors beyond it
+    from ridepsd.estimation.diagnosis import SectionEvidence
+
+    elements = ("primary_damping",)
+    reference = VehicleReference(se_log={"primary_damping": 0.0}, elements=elements)
+    curvature = 1.0 / 0.005**2
+    profile = (0.5 * curvature * (GRID - np.log(factor)) ** 2)[None]
+    information = np.full_like(profile, curvature)
+    evidence = SectionEvidence(profile, np.ones_like(profile), information, information, model=None)
+    diagnosis = reference.diagnose([evidence], false_alarm=0.01)
+    assert diagnosis.flagged is flagged
+    assert diagnosis.factor == pytest.approx(factor, rel=1e-3)
 
 
 def test_a_flag_names_an_element_whose_change_is_significant():

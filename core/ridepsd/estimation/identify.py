@@ -450,7 +450,12 @@ def section_covariance(
     different grids (one irregularity seen through two windows) correlate their bands'
     relative spreads by the share of frequency the bands have in common, overlap /
     sqrt(width_i width_j): 1 for one band of both, 1 / sqrt(2) for one bin inside a bin
-    twice as wide. Scaled to ``mu`` by the ratio of the band means to the base's."""
+    twice as wide. That rule and the grids' own tables are two approximations that do not
+    make one covariance together (the relative covariance's least eigenvalue reached
+    -0.15 of its largest with three channels), so the correlation matrix is projected on
+    the positive semidefinite ones: eigenvalues below zero set to zero, the diagonal
+    restored to one, the bands' variances kept. Scaled to ``mu`` by the ratio of the band
+    means to the base's."""
     bands, scale, grids = [], [], []
     for name, c in model.channels.items():
         bands += list(c.bands)
@@ -464,7 +469,8 @@ def section_covariance(
     overlap = np.clip(np.minimum.outer(upper, upper) - np.maximum.outer(lower, lower), 0.0, None)
     shared = overlap / np.sqrt(np.outer(upper - lower, upper - lower)) * np.outer(sd, sd)
     grid = np.unique(np.array(grids), axis=0, return_inverse=True)[1].ravel()
-    cov = np.where(grid[:, None] != grid[None, :], shared, cov)
+    if grid.max() > 0:
+        cov = _semidefinite(np.where(grid[:, None] != grid[None, :], shared, cov))
     r = np.concatenate(scale)
     cov = cov * np.outer(r, r)
     if discrepancy:
@@ -472,6 +478,20 @@ def section_covariance(
         mu_all = np.concatenate([mu[n] for n in model.channels])
         cov[np.diag_indices_from(cov)] += (tau * mu_all) ** 2
     return cov
+
+
+def _semidefinite(cov: np.ndarray) -> np.ndarray:
+    """The covariance with the same variances whose correlation matrix is the nearest
+    positive semidefinite one by clipping (eigenvalues below zero set to zero, the
+    diagonal rescaled to one)."""
+    sd = np.sqrt(np.diag(cov))
+    safe = np.where(sd > 0, sd, 1.0)
+    values, vectors = np.linalg.eigh(cov / np.outer(safe, safe))
+    if values[0] >= 0:
+        return cov
+    clipped = (vectors * np.maximum(values, 0.0)) @ vectors.T
+    d = np.sqrt(np.clip(np.diag(clipped), 1e-300, None))
+    return clipped / np.outer(d, d) * np.outer(sd, sd)
 
 
 @dataclass
