@@ -13,7 +13,7 @@ The bound is the smallest standard error of the ln factor that an unbiased estim
 one channel's auto-spectrum could reach, its bands as fine as the record allows, printed
 per channel. ``power`` is the share of windows such an estimator of the best channel
 would flag at the default false-alarm rate for a change of the stated factor beyond the
-fault tolerance (``VehicleReference.min_change``), with the reference's own error
+fault tolerance (``diagnosis.MIN_CHANGE``), with the reference's own error
 (``--reference-se``) added in quadrature.
 The estimator's own window errors are in the fault validation's JSON
 (``element_se_log_median``). Channels are not added up: one irregularity drives them
@@ -43,7 +43,7 @@ import scipy.signal
 import scipy.stats
 
 from ridepsd import monitor_parameters
-from ridepsd.estimation.diagnosis import ELEMENTS, VehicleReference
+from ridepsd.estimation.diagnosis import ELEMENTS, MIN_CHANGE, VehicleReference
 from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.parametric import apply_factors
 from ridepsd.estimation.roughness import DEFAULT_BAND_LIMITS_HZ, ELEMENT_SHARE, EstimatorOptions
@@ -200,7 +200,7 @@ def fit_factor(periodograms, a, c, grid, per_window) -> np.ndarray:
 
 def power(change: float, se: float, reference_se: float) -> float:
     """Share of windows flagged for a change of ln factor ``change``."""
-    excess = abs(change) - VehicleReference(se_log={}).min_change
+    excess = abs(change) - MIN_CHANGE
     return float(scipy.stats.norm.cdf(excess / np.hypot(se, reference_se) - FLAG_Z))
 
 

@@ -68,6 +68,7 @@ from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid
 __all__ = [
     "ELEMENTS",
     "GRID",
+    "MIN_CHANGE",
     "FaultDiagnosis",
     "SectionEvidence",
     "VehicleReference",
@@ -75,6 +76,8 @@ __all__ = [
 ]
 
 ELEMENTS = tuple(p.key for p in PARAMETERS if p.element)
+# the fault tolerance, ln factor: a change of 5 % or less is harmless
+MIN_CHANGE = float(np.log(1.05))
 # ln factors: 0.3 to 2.5 in steps of about 0.1, 0 (the reference) on the grid
 GRID = np.concatenate([np.linspace(np.log(0.3), 0.0, 13), np.linspace(0.0, np.log(2.5), 10)[1:]])
 _ZERO = int(np.flatnonzero(GRID == 0.0)[0])
@@ -213,7 +216,7 @@ class VehicleReference:
     se_log: dict
     bend_se: dict = field(default_factory=dict)
     elements: tuple = ELEMENTS
-    min_change: float = float(np.log(1.05))
+    min_change: float = MIN_CHANGE
     max_se: float = 0.25
     level: float = 0.95
     _grids: dict = field(default_factory=dict, repr=False, compare=False)
