@@ -22,7 +22,8 @@ in the statistics tier they are one input through exact transfer functions plus 
 noise, which would make their ratios known almost exactly; that bounds nothing a real
 car would give (on the physics tier the log ratio car body / bogie scatters 0.12-0.24
 rms per band, ``channel_coherence.py``). Several channels know a factor at least as well
-as the best of them.
+as the best of them. The bound is that of an estimator of auto-spectra: the
+cross-spectrum's phase and coherence tell more (``transmissibility_information.py``).
 
     python scripts/fault_information.py [--fault secondary_stiffness=1.5]
         [--channels body_acc,bogie1_acc,wheel1_acc] [--window-m 1000] [--section-m 200]
