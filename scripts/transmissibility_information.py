@@ -30,6 +30,10 @@ Two grounds:
   phase (the channels driven through the fixed model's complex transfer functions, one
   random irregularity per section, white sensor noise), the model exact: each element's
   z = ln factor / stated error should scatter with mean 0 and standard deviation 1.
+  With ``--fault KEY=FACTOR`` the car has the fault and the model not: the element's
+  factor, its 95 % intervals' coverage and the share of windows a change test on this
+  fit would flag (beyond the fault tolerance by the false-alarm rate's quantile, the
+  window's error and ``--reference-se`` in quadrature).
 
 With ``--plot FILE.png``: the first window of each physics route at the slowest speed,
 its measured T^ (magnitude and phase, +-1 standard error) against the healthy car's
@@ -37,7 +41,7 @@ model and the model with each element of the fault routes changed.
 
     python scripts/transmissibility_information.py [--data tests/data/physics_mismatched]
         [--segment-m 100] [--max-hz 10] [--synthetic 40] [--out FILE.json]
-        [--plot FILE.png]
+        [--plot FILE.png] [--fault secondary_stiffness=1.5 --reference-se 0.042]
 """
 
 from __future__ import annotations
@@ -48,11 +52,12 @@ from pathlib import Path
 
 import numpy as np
 import scipy.signal
+import scipy.stats
 
 from ridepsd import monitor_parameters
-from ridepsd.estimation.diagnosis import ELEMENTS
+from ridepsd.estimation.diagnosis import ELEMENTS, MIN_CHANGE
 from ridepsd.estimation.parametric import apply_factors
-from ridepsd.estimation.roughness import EstimatorOptions
+from ridepsd.estimation.roughness import ELEMENT_SHARE, EstimatorOptions
 from ridepsd.estimation.spectra import KERNEL_BINS, OVERSAMPLE, window_transform
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 from ridepsd.solvers.fixed import fixed_transfer_functions
@@ -67,6 +72,10 @@ GRID = np.linspace(np.log(0.4), np.log(2.5), 47)
 # Hann, half overlap: neighbouring segments' periodograms correlate 0.167 (squared
 # 0.028); K segments count as K / (1 + 2 * 0.028 (1 - 1 / K))
 HANN_OVERLAP_RHO2 = 0.0278
+# the window's change test at the default false-alarm rate, Bonferroni over the elements
+FLAG_Z = float(
+    scipy.stats.norm.isf(ELEMENT_SHARE * EstimatorOptions().fault_false_alarm / len(ELEMENTS))
+)
 
 
 def section_sums(x, y, fs: float, nperseg: int) -> dict:
@@ -242,40 +251,58 @@ def synthesize_section(car, speed_mps, theta, fs, segment_m, rng, pad: int = 8) 
     return {**section_sums(series[X], series[Y], fs, nperseg), "nperseg": nperseg}
 
 
-def synthetic(count: int, segment_m: float, max_hz: float, speeds_kmh, seed: int) -> dict:
-    """``count`` exact-model windows per speed: each element's z mean and sd."""
-    car = monitor_parameters()
+def synthetic(
+    count: int,
+    segment_m: float,
+    max_hz: float,
+    speeds_kmh,
+    seed: int,
+    fault=None,
+    reference_se: float = 0.0,
+) -> dict:
+    """``count`` windows per speed of the drawing's car, its model exact: each element's
+    z mean and sd. With ``fault`` (element, factor) the car has it and the model does
+    not: that element's factor per window, the share of windows whose change beyond
+    the fault tolerance exceeds ``FLAG_Z`` errors (the window's and ``reference_se`` in
+    quadrature) and the share whose 95 % interval holds the factor."""
+    model_car = monitor_parameters()
+    car = apply_factors(model_car, dict([fault])) if fault else model_car
     rng = np.random.default_rng(seed)
-    models = Models(car, max_hz)
+    models = Models(model_car, max_hz)
     fs = 1024.0
     out = {}
     for kmh in speeds_kmh:
         v = kmh / 3.6
-        z = {key: [] for key in ELEMENTS}
-        se = {key: [] for key in ELEMENTS}
-        chi2 = []
+        fits = {key: [] for key in ([fault[0]] if fault else ELEMENTS)}
         for _ in range(count):
             thetas = np.exp(rng.uniform(np.log(0.2), np.log(5.0), WINDOW_SECTIONS))
             window = [synthesize_section(car, v, t, fs, segment_m, rng) for t in thetas]
             f = window[0]["f"]
             band = (f >= LOW_HZ) & (f <= max_hz)
-            for key in ELEMENTS:
+            for key, rows in fits.items():
                 fit = window_fit(
                     window, models(key, v, f, window[0]["nperseg"]), band, DEFAULT_NOISE_PSD[X]
                 )
-                z[key].append(np.log(fit["factor"]) / fit["se_log"])
-                se[key].append(fit["se_log"])
-                if key == ELEMENTS[0]:
-                    chi2.append(fit["chi2_per_bin"])
                 fit.pop("measured")
-        out[f"{kmh:g} km/h"] = {
-            key: {
-                "z_mean": float(np.mean(z[key])),
-                "z_sd": float(np.std(z[key], ddof=1)),
-                "se_log_median": float(np.median(se[key])),
+                rows.append(fit)
+        here = {}
+        for key, rows in fits.items():
+            x = np.log([r["factor"] for r in rows])
+            se = np.array([r["se_log"] for r in rows])
+            truth = np.log(fault[1]) if fault else 0.0
+            z = (x - truth) / se
+            here[key] = {
+                "factor_median": float(np.exp(np.median(x))),
+                "z_mean": float(np.mean(z)),
+                "z_sd": float(np.std(z, ddof=1)),
+                "se_log_median": float(np.median(se)),
+                "interval_holds": float(np.mean(np.abs(z) <= 1.96)),
+                "chi2_per_bin_median": float(np.median([r["chi2_per_bin"] for r in rows])),
             }
-            for key in ELEMENTS
-        } | {"chi2_per_bin_median": float(np.median(chi2))}
+            if fault:
+                change = (np.abs(x) - MIN_CHANGE) / np.sqrt(se**2 + reference_se**2)
+                here[key]["flagged"] = float(np.mean(change > FLAG_Z))
+        out[f"{kmh:g} km/h"] = here
     return out
 
 
@@ -333,6 +360,8 @@ def main():
     parser.add_argument("--synthetic", type=int, default=0, metavar="N")
     parser.add_argument("--speeds-kmh", default="40,80,110,160,250")
     parser.add_argument("--seed", type=int, default=5)
+    parser.add_argument("--fault", metavar="KEY=FACTOR")
+    parser.add_argument("--reference-se", type=float, default=0.0)
     parser.add_argument("--out")
     parser.add_argument("--plot", metavar="FILE.png")
     args = parser.parse_args()
@@ -347,6 +376,19 @@ def main():
         speeds = [float(s) for s in args.speeds_kmh.split(",")]
     except ValueError:
         parser.error(f"--speeds-kmh {args.speeds_kmh}: need numbers, e.g. 40,110")
+    fault = None
+    if args.fault:
+        key, _, factor = args.fault.partition("=")
+        try:
+            fault = (key, float(factor))
+        except ValueError:
+            fault = (key, float("nan"))
+        if key not in ELEMENTS or not fault[1] > 0:
+            parser.error(f"--fault {args.fault}: need KEY=FACTOR, KEY one of {', '.join(ELEMENTS)}")
+        if args.synthetic < 1:
+            parser.error("--fault applies to the synthetic windows: give --synthetic N")
+    if not args.reference_se >= 0:
+        parser.error(f"--reference-se {args.reference_se:g}: need >= 0")
     figures: dict = {}
     result = {
         "segment_m": args.segment_m,
@@ -357,7 +399,13 @@ def main():
         plot(figures, args.plot)
     if args.synthetic > 0:
         result["synthetic"] = synthetic(
-            args.synthetic, args.segment_m, args.max_hz, speeds, args.seed
+            args.synthetic,
+            args.segment_m,
+            args.max_hz,
+            speeds,
+            args.seed,
+            fault=fault,
+            reference_se=args.reference_se,
         )
     text = json.dumps(result, indent=1)
     if args.out:
