@@ -52,12 +52,12 @@ from pathlib import Path
 
 import numpy as np
 import scipy.signal
-import scipy.stats
 
+from fault_information import FLAG_Z
 from ridepsd import monitor_parameters
 from ridepsd.estimation.diagnosis import ELEMENTS, MIN_CHANGE
 from ridepsd.estimation.parametric import apply_factors
-from ridepsd.estimation.roughness import ELEMENT_SHARE, EstimatorOptions
+from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.spectra import KERNEL_BINS, OVERSAMPLE, window_transform
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
 from ridepsd.solvers.fixed import fixed_transfer_functions
@@ -72,10 +72,6 @@ GRID = np.linspace(np.log(0.4), np.log(2.5), 47)
 # Hann, half overlap: neighbouring segments' periodograms correlate 0.167 (squared
 # 0.028); K segments count as K / (1 + 2 * 0.028 (1 - 1 / K))
 HANN_OVERLAP_RHO2 = 0.0278
-# the window's change test at the default false-alarm rate, Bonferroni over the elements
-FLAG_Z = float(
-    scipy.stats.norm.isf(ELEMENT_SHARE * EstimatorOptions().fault_false_alarm / len(ELEMENTS))
-)
 
 
 def section_sums(x, y, fs: float, nperseg: int) -> dict:
@@ -376,6 +372,8 @@ def main():
         speeds = [float(s) for s in args.speeds_kmh.split(",")]
     except ValueError:
         parser.error(f"--speeds-kmh {args.speeds_kmh}: need numbers, e.g. 40,110")
+    if args.synthetic < 0 or args.synthetic == 1:
+        parser.error(f"--synthetic {args.synthetic}: need 0 (none) or at least 2 windows")
     fault = None
     if args.fault:
         key, _, factor = args.fault.partition("=")
