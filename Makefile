@@ -43,7 +43,7 @@ demo: $(STAMP)
 	$(BIN)/ridepsd synthesize --out $(OUT)/reference --vehicle-factors $(CAR) \
 		--channels body_acc,body_front_acc,bogie1_acc,bogie1_front_acc,wheel1_acc \
 		--speeds-kmh 40,60,200 --sections-per-speed 2 --section-length-m 400 \
-		--thetas 1.2,0.5,2,0.8,1.5,0.6 --seed 3
+		--thetas 1.2,0.5,2,0.8,1.5,0.6 --seed 3 --phase
 	$(BIN)/ridepsd identify $(OUT)/reference/record.csv --out $(OUT)/car \
 		--reference 0:0.64512 --reference 1:0.2688 --reference 2:1.0752 \
 		--reference 3:0.43008 --reference 4:0.8064 --reference 5:0.32256

@@ -57,7 +57,13 @@ def main():
         for k in range(2)
     ]
     record, truth = synthesize_route(
-        route, moving_gains(car), channels=channels, noise_psd=noise, section_length_m=400.0, seed=1
+        route,
+        moving_gains(car),
+        channels=channels,
+        noise_psd=noise,
+        section_length_m=400.0,
+        seed=1,
+        phase=(car, None),
     )
     sections = section_spectra(record, IDENTIFICATION_SECTIONS)
     base_gains = moving_gains(base)

@@ -67,6 +67,7 @@ def reference_run(car, channels, *, length_m, speeds_kmh, seed, roughness_seed=N
         noise_psd=noise,
         section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
         seed=seed,
+        phase=(car, None),
     )
 
 
@@ -74,7 +75,11 @@ def one_vehicle(seed, channels, args, base, base_gains):
     factors = random_vehicle(seed)
     car = apply_factors(base, factors)
     record, truth = reference_run(
-        car, channels, length_m=args.length_m, speeds_kmh=args.speeds_kmh, seed=seed
+        car,
+        channels,
+        length_m=args.length_m,
+        speeds_kmh=args.speeds_kmh,
+        seed=seed,
     )
     noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
     estimator = EstimatorOptions(noise_psd=noise)
@@ -87,7 +92,10 @@ def one_vehicle(seed, channels, args, base, base_gains):
             base,
             thetas=None if args.unknown_roughness else truth.theta,
             estimator=estimator,
-            options=IdentifyOptions(bands_per_decade=args.bands_per_decade),
+            options=IdentifyOptions(
+                bands_per_decade=args.bands_per_decade,
+                transmissibility=not args.no_transmissibility,
+            ),
         )
     cpu = time.process_time() - start
     params = {}
@@ -221,6 +229,7 @@ def main():
     parser.add_argument("--speeds-kmh", default=",".join(map(str, REFERENCE_SPEEDS_KMH)))
     parser.add_argument("--unknown-roughness", action="store_true")
     parser.add_argument("--bands-per-decade", type=int, default=IdentifyOptions().bands_per_decade)
+    parser.add_argument("--no-transmissibility", action="store_true")
     parser.add_argument("--out", default="out/identification_validation.json")
     args = parser.parse_args()
     args.speeds_kmh = [float(v) for v in args.speeds_kmh.split(",")]

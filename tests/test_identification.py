@@ -55,8 +55,15 @@ ROUTE_THETAS = (0.5, 1.2, 0.15, 0.8, 0.3, 1.0, 0.09, 0.6)  # between classes 6 a
 
 
 def _reference_record(
-    car, channels=CHANNELS, speeds_kmh=(60.0, 120.0, 200.0), seed=3, gains=moving_gains
+    car,
+    channels=CHANNELS,
+    speeds_kmh=(60.0, 120.0, 200.0),
+    seed=3,
+    gains=moving_gains,
+    phase=True,
 ):
+    """A reference run of ``car``; with ``phase`` its channels carry the fixed model's
+    phases (their cross-spectra the car's transmissibilities), as measured ones do."""
     route = [
         RouteSection(v / 3.6, REFERENCE_THETAS[(2 * i + k) % len(REFERENCE_THETAS)])
         for i, v in enumerate(speeds_kmh)
@@ -69,6 +76,7 @@ def _reference_record(
         noise_psd={c: DEFAULT_NOISE_PSD[c] for c in channels},
         section_length_m=IDENTIFICATION_SECTIONS.section_length_m,
         seed=seed,
+        phase=(car, None) if phase else None,
     )
 
 
@@ -102,6 +110,13 @@ def car():
 def found(car):
     record, truth = _reference_record(car)
     return _identify(record, truth)
+
+
+@pytest.fixture(scope="module")
+def found_without_pair(car):
+    """The same reference run identified from its band spectra alone."""
+    record, truth = _reference_record(car)
+    return _identify(record, truth, options=IdentifyOptions(transmissibility=False))
 
 
 @pytest.fixture(scope="module")
@@ -241,14 +256,65 @@ def test_the_model_discrepancy_is_shared_by_sections_at_one_speed():
     np.testing.assert_allclose(j, expected, rtol=1e-12)
 
 
-def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found):
-    # the car body's accelerometer above its centre sees no pitch; the bogies see the
-    # body's pitch only through the secondary suspension, too weakly: the inertia is
-    # reported as not identifiable, in words, never as a narrow interval
-    pitch = found.parameters["body_pitch_inertia"]
+def test_a_centre_car_body_sensor_cannot_tell_the_body_pitch_inertia(found_without_pair):
+    # from the band spectra alone: the car body's accelerometer above its centre sees no
+    # pitch; the bogies see the body's pitch only through the secondary suspension, too
+    # weakly: the inertia is reported as not identifiable, in words, never as a narrow
+    # interval
+    pitch = found_without_pair.parameters["body_pitch_inertia"]
     assert not pitch.identifiable
-    (said,) = [m for m in found.messages if m.startswith("car-body pitch inertia not identif")]
+    (said,) = [
+        m for m in found_without_pair.messages if m.startswith("car-body pitch inertia not identif")
+    ]
     assert "body_front_acc" in said  # and names the sensor that would see it
+
+
+@pytest.mark.parametrize("key", ["secondary_stiffness", "body_pitch_inertia"])
+def test_the_transmissibility_identifies_the_secondary_spring_and_the_body_pitch(
+    car, found, found_without_pair, key
+):
+    # the cross-spectrum bogie -> car body is the secondary suspension's transmissibility
+    # with the roughness cancelled, and the leading bogie sits under the body's end, so
+    # the car body's response to it holds the pitch too: both become identifiable, their
+    # 95 % intervals holding this car's, at least 1.3 times narrower than from the band
+    # spectra alone (12 random cars, scripts/identification_validation.py: secondary
+    # stiffness error 0.095 against 0.133, both identifiable in 12 of 12 against 3 and 0)
+    with_pair, alone = found.parameters[key], found_without_pair.parameters[key]
+    assert with_pair.identifiable
+    assert with_pair.low / with_pair.base <= CAR[key] <= with_pair.high / with_pair.base
+    assert with_pair.se_log * 1.3 <= alone.se_log
+
+
+def test_a_record_without_the_channels_phases_leaves_the_transmissibility_out(car):
+    # a statistics-tier record without phases has a real, positive transmissibility the
+    # model's (a resonance's phase turning through 90 degrees) cannot fit: chi² per
+    # degree of freedom in the hundreds against about 1; the identification says so and
+    # is then the band spectra's alone
+    record, truth = _reference_record(car, phase=False)
+    keys = IdentifyOptions(parameters=("secondary_stiffness", "secondary_damping"))
+    with pytest.warns(IdentificationWarning, match="cross-spectrum of car body against bogie"):
+        found = _identify(record, truth, options=keys)
+    alone = _identify(record, truth, options=dataclasses.replace(keys, transmissibility=False))
+    for key, e in found.parameters.items():
+        assert e.value == alone.parameters[key].value and e.se_log == alone.parameters[key].se_log
+
+
+def test_the_true_cars_transmissibility_scatters_as_its_stated_error(car):
+    # the pooled H1 estimate's error is complex Gaussian with the variance the measured
+    # coherence gives (Bendat and Piersol): with the true car's model the residuals'
+    # chi² per degree of freedom is near 1 at each speed (0.7-1.1 on 17-85 bins; the
+    # half-overlapping segments' correlation is allowed for only on average)
+    from ridepsd.estimation.parametric import TransferGrid
+    from ridepsd.estimation.transmissibility import pair_groups
+
+    record, _ = _reference_record(car)
+    sections = section_spectra(record, IDENTIFICATION_SECTIONS)
+    transfer = TransferGrid(car, CHANNELS)
+    groups = pair_groups(sections, transfer, ESTIMATOR.track, NOISE)
+    assert len(groups) == 3  # one bin grid per speed
+    for g in groups:
+        r = g.residual(transfer.transfers({}))
+        assert 0.5 <= r @ r / r.size <= 1.5
 
 
 def test_a_run_at_speeds_where_the_bogie_spacing_cancels_the_body_bounce_says_so(car):

@@ -69,6 +69,7 @@ from ridepsd.estimation.parametric import (
 )
 from ridepsd.estimation.roughness import EstimatorOptions, band_covariance
 from ridepsd.estimation.spectra import SectionOptions
+from ridepsd.estimation.transmissibility import pair_groups
 from ridepsd.model.channels import CAR_BODY_CHANNELS
 from ridepsd.model.params import ModelParameters, format_parameters
 from ridepsd.model.vehicle import SPRUNG_MODES, exciting_speeds, mode_excitation, sprung_modes
@@ -98,10 +99,13 @@ CHANNEL_NAMES = {
 
 # How a reference run is cut: sections of 400 m and car-body segments of 100 m, so that
 # the car body's own modes (near 1 Hz) fall in its bands at the lower speeds (with 50 m
-# segments in 200 m sections its lowest band with two bins is above 2 Hz at 60 km/h).
+# segments in 200 m sections its lowest band with two bins is above 2 Hz at 60 km/h);
+# with the cross-spectrum bogie -> car body on 100 m segments (the secondary
+# suspension's transmissibility, fitted with the bands)
 IDENTIFICATION_SECTIONS = SectionOptions(
     section_length_m=400.0,
     segment_length_m=dict.fromkeys(CAR_BODY_CHANNELS, 100.0),
+    transmissibility_pairs=(("bogie1_acc", "body_acc"),),
 )
 
 
@@ -150,6 +154,9 @@ class IdentifyOptions:
         Band density of the fit (20: one-sixth-octave bands, 12 % wide; the estimator's
         one-third-octave bands, 26 % wide, average a resonance peak into one or two
         numbers).
+    transmissibility : bool
+        Fit the sections' cross-spectra as well (their transmissibilities,
+        :mod:`~ridepsd.estimation.transmissibility`), where they carry them.
     """
 
     parameters: tuple | None = None
@@ -161,6 +168,7 @@ class IdentifyOptions:
     max_iterations: int = 60
     mode_tolerance: tuple = (0.05, 0.10)
     bands_per_decade: int = 20
+    transmissibility: bool = True
 
     def __post_init__(self):
         if self.parameters is not None:
@@ -502,6 +510,8 @@ class _Problem:
     keys: tuple
     known: list  # per section: theta or None
     unknown: list  # positions of the sections whose theta is estimated
+    pairs: list = field(default_factory=list)  # transmissibility.PairGroup
+    transfer: TransferGrid | None = None
 
     def __post_init__(self):
         self.measured = np.concatenate(
@@ -534,6 +544,23 @@ class _Problem:
                 long.append(ml)
         return np.concatenate(mu), np.concatenate(long)
 
+    def pair_residual(self, x: np.ndarray) -> np.ndarray:
+        """(M,) the transmissibilities' scaled residuals (:meth:`PairGroup.residual`)."""
+        if not self.pairs:
+            return np.zeros(0)
+        transfers = self.transfer.transfers(dict(zip(self.keys, np.exp(x), strict=True)))
+        return np.concatenate([g.residual(transfers) for g in self.pairs])
+
+    def pair_jacobian(self, x: np.ndarray, step=0.01) -> np.ndarray:
+        """d residual / d x: (M, n_x), central differences."""
+        columns = []
+        for i in range(x.size):
+            up, down = x.copy(), x.copy()
+            up[i] += step
+            down[i] -= step
+            columns.append((self.pair_residual(up) - self.pair_residual(down)) / (2 * step))
+        return np.column_stack(columns) if columns else np.zeros((0, 0))
+
     def derivatives(self, x, phi, mu, long, step=0.01) -> np.ndarray:
         """d ln mu / d (x, phi): (N, n_x + n_phi)."""
         columns = []
@@ -554,8 +581,11 @@ def _nll(problem: _Problem, x, phi, precision) -> float:
     mu, _ = problem.evaluate(x, phi)
     if np.any(~(mu > 0)):
         return np.inf
+    r = problem.pair_residual(x)
     return float(
-        np.sum(0.5 * problem.dof * (np.log(mu) + problem.measured / mu)) + 0.5 * x @ (precision * x)
+        np.sum(0.5 * problem.dof * (np.log(mu) + problem.measured / mu))
+        + 0.5 * r @ r
+        + 0.5 * x @ (precision * x)
     )
 
 
@@ -583,6 +613,10 @@ def _fit(problem: _Problem, options: IdentifyOptions):
         gradient[:n_x] += precision * x
         info = (d * w[:, None]).T @ d
         info[np.arange(n_x), np.arange(n_x)] += precision
+        if problem.pairs:
+            r, jr = problem.pair_residual(x), problem.pair_jacobian(x)
+            gradient[:n_x] += jr.T @ r
+            info[:n_x, :n_x] += jr.T @ jr
         step = -np.linalg.solve(info, gradient)
         step = np.clip(step, -0.5, 0.5)
         improved = False
@@ -628,6 +662,20 @@ def _sandwich(problem: _Problem, x, phi, precision, d, discrepancy=None):
         scores.append(g)
     if discrepancy:
         j += _discrepancy_score_variance(problem, scores, mu, discrepancy)
+    if problem.pairs:
+        # the transmissibilities' own information, taken as independent of the bands'
+        # (T^ is the part of the car body coherent with the bogie, a ratio the roughness
+        # cancels from); its score's variance scaled by each group's chi² per degree of
+        # freedom where above 1 (what the model does not explain there)
+        jr = problem.pair_jacobian(x)
+        r = problem.pair_residual(x)
+        h[:n_x, :n_x] += jr.T @ jr
+        start = 0
+        for g in problem.pairs:
+            rows = slice(start, start + 2 * g.t_hat.size)
+            start = rows.stop
+            excess = max(1.0, float(r[rows] @ r[rows]) / (2 * g.t_hat.size))
+            j[:n_x, :n_x] += excess * jr[rows].T @ jr[rows]
     prior = np.zeros_like(h)
     prior[np.arange(n_x), np.arange(n_x)] = precision
     inverse = np.linalg.pinv(h + prior)
@@ -859,8 +907,22 @@ def identify_vehicle(
         )
     _warn_thin(models, vehicle_channels)
     unknown = [s for s, t in enumerate(known) if t is None]
-    problem = _Problem(models, keys, known, unknown)
+    pairs = (
+        pair_groups([m.section for m in models], transfer, estimator.track, estimator.noise_psd)
+        if options.transmissibility
+        else []
+    )
+    problem = _Problem(models, keys, known, unknown, pairs, transfer)
     x, phi, precision, iterations = _fit(problem, options)
+    unexplained = _unexplained_pairs(problem, x)
+    if unexplained:
+        warnings.warn(
+            f"{unexplained}: the transmissibility left out of the identification",
+            IdentificationWarning,
+            stacklevel=2,
+        )
+        problem = _Problem(models, keys, known, unknown)
+        x, phi, precision, iterations = _fit(problem, options)
     discrepancy, residuals = _discrepancy(problem, x, phi, len(keys) + len(unknown))
     # the parameters' errors with what the model still misses in every band
     mu, long = problem.evaluate(x, phi)
@@ -886,6 +948,41 @@ def identify_vehicle(
         sensitivity=(long / mu, d[:, :n_x]),
     )
     return _result(problem, fit, params, options)
+
+
+# a transmissibility whose fit leaves more than this chi² per degree of freedom is not
+# what the model describes (channels recorded out of step, of opposite sign, or
+# synthesised without their phases): 2 n bins of a right model scatter as chi²_2n / 2n,
+# 1 +- 0.2 for 50 bins
+MAX_PAIR_CHI2 = 3.0
+
+
+def _unexplained_pairs(problem: _Problem, x: np.ndarray) -> str:
+    """A line naming the channel pairs whose fitted transmissibility the model does not
+    explain (chi² per degree of freedom above :data:`MAX_PAIR_CHI2`), '' when none."""
+    if not problem.pairs:
+        return ""
+    transfers = problem.transfer.transfers(dict(zip(problem.keys, np.exp(x), strict=True)))
+    chi2: dict = {}
+    for g in problem.pairs:
+        r = g.residual(transfers)
+        key = (g.members[0].cross.x, g.members[0].cross.y)
+        total, dof = chi2.get(key, (0.0, 0))
+        chi2[key] = (total + float(r @ r), dof + r.size)
+    bad = [
+        f"{CHANNEL_NAMES.get(y, y)} against {CHANNEL_NAMES.get(x, x)} chi² {total / dof:.1f} "
+        "per degree of freedom"
+        for (x, y), (total, dof) in chi2.items()
+        if total / dof > MAX_PAIR_CHI2
+    ]
+    if not bad:
+        return ""
+    return (
+        "the cross-spectrum of "
+        + "; ".join(bad)
+        + " after the fit: not the model's (channels out of step or of opposite sign, or "
+        "a record synthesised without the channels' phases)"
+    )
 
 
 def _warn_thin(models, channels) -> None:

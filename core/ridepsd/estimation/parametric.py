@@ -152,17 +152,26 @@ class TransferGrid:
         self.frequencies_hz = np.geomspace(*GRID_RANGE_HZ, GRID_POINTS)
         self._store: dict = {}
 
-    def q(self, factors: dict) -> dict:
-        """{channel: (GRID_POINTS, 16) real}: Re and Im of Q_ij packed as in
-        :func:`_pack`, for the base with ``factors`` applied."""
+    def _entry(self, factors: dict) -> tuple[dict, dict]:
         key = tuple(sorted((k, round(float(v), 12)) for k, v in factors.items() if v != 1.0))
         if key not in self._store:
             if len(self._store) >= 256:
                 self._store.pop(next(iter(self._store)))
             params = apply_factors(self.base, dict(key))
             t = wheel_input_transfer(params, self.frequencies_hz, self.channels)
-            self._store[key] = {c: _pack(t[c]) for c in self.channels}
+            self._store[key] = (t, {c: _pack(t[c]) for c in self.channels})
         return self._store[key]
+
+    def q(self, factors: dict) -> dict:
+        """{channel: (GRID_POINTS, 16) real}: Re and Im of Q_ij packed as in
+        :func:`_pack`, for the base with ``factors`` applied."""
+        return self._entry(factors)[1]
+
+    def transfers(self, factors: dict) -> dict:
+        """{channel: (GRID_POINTS, 4) complex}: T_c per unit irregularity under each
+        wheel (:func:`~ridepsd.solvers.fixed.wheel_input_transfer`), for the base with
+        ``factors`` applied."""
+        return self._entry(factors)[0]
 
 
 def _pack(t: np.ndarray) -> np.ndarray:

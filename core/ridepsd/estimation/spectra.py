@@ -38,12 +38,14 @@ from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.model.channels import CAR_BODY_CHANNELS
 
 __all__ = [
+    "CrossSpectrum",
     "SectionOptions",
     "SectionSpectra",
     "WelchCovariance",
     "WelchSpectrum",
     "bin_resolved_bands",
     "channel_spectrum",
+    "cross_spectrum",
     "fractional_octave_bands",
     "section_spectra",
     "window_transform",
@@ -71,6 +73,15 @@ class SectionOptions:
         A channel with fewer good segments in a section is dropped from it.
     min_speed_mps : float
         Sections slower than this (standstill) are skipped.
+    transmissibility_pairs : tuple of (str, str)
+        Channel pairs (x, y) whose cross-spectrum each section keeps
+        (:class:`CrossSpectrum`), when both are recorded; none by default (the
+        identification's sections keep bogie -> car body,
+        :data:`~ridepsd.estimation.identify.IDENTIFICATION_SECTIONS`).
+    transmissibility_segment_m : float
+        Their common Welch segment, m of track: long enough to resolve the car body's
+        modes near 1 Hz (bins v / 100 m apart) and to keep the bogies' 17.5 m lag a small
+        part of a segment, short enough for three segments in a 200 m section.
     """
 
     section_length_m: float = 200.0
@@ -78,6 +89,8 @@ class SectionOptions:
     max_speed_change: float = 0.05
     min_segments: int = 4
     min_speed_mps: float = 2.0
+    transmissibility_pairs: tuple = ()
+    transmissibility_segment_m: float = 100.0
 
     def __post_init__(self):
         if not self.section_length_m > 0:
@@ -86,6 +99,10 @@ class SectionOptions:
             raise ValueError(f"max_speed_change = {self.max_speed_change!r}: need 0..1")
         if self.min_segments < 1:
             raise ValueError(f"min_segments = {self.min_segments!r}: need >= 1")
+        if not self.transmissibility_segment_m > 0:
+            raise ValueError(
+                f"transmissibility_segment_m = {self.transmissibility_segment_m!r}: need > 0"
+            )
 
     def segment_m(self, name: str) -> float:
         """Welch segment length of channel ``name``, m."""
@@ -255,6 +272,37 @@ class WelchCovariance:
 
 
 @dataclass(frozen=True)
+class CrossSpectrum:
+    """Two channels' Welch auto- and cross-spectra in one section, on a common segment.
+
+    Attributes
+    ----------
+    x, y : str
+        The channels; ``gxy`` = E[conj(X) Y], so that ``gxy / gxx`` estimates H_y / H_x.
+    frequencies_hz : ndarray, (n_bins,)
+    gxx, gyy : ndarray, (n_bins,)
+        One-sided PSDs, (m/s²)²/Hz, means over the good segments.
+    gxy : ndarray, (n_bins,) complex
+        One-sided cross-spectral density, (m/s²)²/Hz.
+    segments : int
+        Good segments (good in both channels) averaged.
+    nperseg : int
+    sample_rate_hz, speed_mps : float
+    """
+
+    x: str
+    y: str
+    frequencies_hz: np.ndarray
+    gxx: np.ndarray
+    gyy: np.ndarray
+    gxy: np.ndarray
+    segments: int
+    nperseg: int
+    sample_rate_hz: float
+    speed_mps: float
+
+
+@dataclass(frozen=True)
 class SectionSpectra:
     """The Welch spectra of one section of track.
 
@@ -273,6 +321,8 @@ class SectionSpectra:
     discarded : dict of str -> int
         Segments discarded per ``<channel>:bad_samples`` / ``<channel>:speed_change``, and
         channels dropped (``<channel>:dropped``).
+    cross : dict of (str, str) -> CrossSpectrum
+        The :attr:`SectionOptions.transmissibility_pairs` recorded, with a good segment.
     """
 
     index: int
@@ -283,6 +333,7 @@ class SectionSpectra:
     speed_mps: float
     spectra: dict
     discarded: dict
+    cross: dict = field(default_factory=dict)
 
 
 def section_spectra(record: MeasuredRecord, options: SectionOptions | None = None):
@@ -318,6 +369,13 @@ def section_spectra(record: MeasuredRecord, options: SectionOptions | None = Non
             result = channel_spectrum(name, values[i0:i1], speed, fs, options, discarded)
             if result is not None:
                 spectra[name] = result
+        cross = {}
+        for pair in options.transmissibility_pairs:
+            if all(c in record.channels for c in pair):
+                x, y = (record.channels[c][i0:i1] for c in pair)
+                found = cross_spectrum(pair, x, y, speed, fs, options)
+                if found is not None:
+                    cross[tuple(pair)] = found
         out.append(
             SectionSpectra(
                 index=index,
@@ -328,9 +386,91 @@ def section_spectra(record: MeasuredRecord, options: SectionOptions | None = Non
                 speed_mps=float(speed.mean()),
                 spectra=spectra,
                 discarded=discarded,
+                cross=cross,
             )
         )
     return out
+
+
+def _good_segments(bad: np.ndarray, speed: np.ndarray, nperseg: int, options) -> tuple:
+    """(starts, bad, moving) of a section's half-overlapping segments of ``nperseg``."""
+    step = nperseg // 2
+    n_seg = (bad.size - nperseg) // step + 1 if bad.size >= nperseg else 0
+    starts = np.arange(n_seg) * step
+    window = np.lib.stride_tricks.sliding_window_view
+    if n_seg == 0:
+        return starts, np.zeros(0, bool), np.zeros(0, bool)
+    bad_segment = window(bad, nperseg)[starts].any(axis=1)
+    v = window(speed, nperseg)[starts]
+    mean = v.mean(axis=1)
+    moving = (v.max(axis=1) > mean * (1 + options.max_speed_change)) | (
+        v.min(axis=1) < mean * (1 - options.max_speed_change)
+    )
+    return starts, bad_segment, moving
+
+
+def window_mean(speed: np.ndarray, nperseg: int, starts: np.ndarray) -> np.ndarray:
+    """Mean speed of each segment (m/s)."""
+    return np.lib.stride_tricks.sliding_window_view(speed, nperseg)[starts].mean(axis=1)
+
+
+def cross_spectrum(
+    pair: tuple, x: np.ndarray, y: np.ndarray, speed: np.ndarray, fs: float, options
+) -> CrossSpectrum | None:
+    """Two channels' Welch spectra over one section's samples, on Hann segments of
+    about ``options.transmissibility_segment_m`` (half overlapping; a segment with a
+    bad sample in either channel, or whose speed leaves +-``max_speed_change``, is left
+    out). None without a good segment.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(1)
+    >>> x = rng.normal(size=20480)
+    >>> y = 2.0 * x  # y = 2 x: the transmissibility is 2, coherence 1
+    >>> c = cross_spectrum(("a", "b"), x, y, np.full(x.size, 20.0), 2048.0, SectionOptions())
+    >>> c.segments, bool(np.allclose(c.gxy[1:] / c.gxx[1:], 2.0))
+    (3, True)
+    """
+    # quantised to steps of 2^(1/32) (2.2 %): sections at about one speed share a bin
+    # grid, so that a window can pool their spectra bin by bin
+    # (from the median speed: a speed ramp at the start of a section does not move it)
+    exact = fs * options.transmissibility_segment_m / float(np.median(speed))
+    nperseg = round(2.0 ** (round(32.0 * np.log2(max(exact, 16.0))) / 32.0))
+    nperseg = nperseg + nperseg % 2
+    bad = np.isnan(x) | np.isnan(y)
+    starts, bad_segment, moving = _good_segments(bad, speed, nperseg, options)
+    good = ~bad_segment & ~moving
+    if not np.any(good):
+        return None
+    args = {
+        "fs": fs,
+        "window": "hann",
+        "nperseg": nperseg,
+        "noverlap": nperseg - nperseg // 2,
+        "detrend": "constant",
+        "scaling": "density",
+        "mode": "complex",
+    }
+    f, _, sx = scipy.signal.spectrogram(np.where(bad, 0.0, x), **args)
+    _, _, sy = scipy.signal.spectrogram(np.where(bad, 0.0, y), **args)
+    sx, sy = sx[:, : starts.size][:, good], sy[:, : starts.size][:, good]
+    one_sided = np.full(f.size, 2.0)
+    one_sided[0] = 1.0
+    if nperseg % 2 == 0:
+        one_sided[-1] = 1.0
+    return CrossSpectrum(
+        x=pair[0],
+        y=pair[1],
+        frequencies_hz=f,
+        gxx=one_sided * np.mean(np.abs(sx) ** 2, axis=1),
+        gyy=one_sided * np.mean(np.abs(sy) ** 2, axis=1),
+        gxy=one_sided * np.mean(np.conj(sx) * sy, axis=1),
+        segments=int(np.count_nonzero(good)),
+        nperseg=nperseg,
+        sample_rate_hz=fs,
+        speed_mps=float(window_mean(speed, nperseg, starts)[good].mean()),
+    )
 
 
 def channel_spectrum(

@@ -28,8 +28,10 @@ import numpy as np
 import scipy.fft
 
 from ridepsd.estimation.models import GainSource
+from ridepsd.estimation.parametric import GRID_RANGE_HZ, TransferGrid
 from ridepsd.estimation.records import MeasuredRecord
 from ridepsd.model.channels import AXLE_BOX_CHANNELS, BOGIE_CHANNELS, CAR_BODY_CHANNELS
+from ridepsd.model.geometry import wheel_positions
 from ridepsd.model.spectra import roughness_class, spectrum_by_name
 
 __all__ = ["DEFAULT_NOISE_PSD", "RouteSection", "Truth", "random_route", "synthesize_route"]
@@ -140,6 +142,7 @@ def synthesize_route(
     noise_psd: dict | None = None,
     seed: int = 0,
     onset: tuple | None = None,
+    phase: tuple | None = None,
 ) -> tuple[MeasuredRecord, Truth]:
     """A record of consecutive sections and its truth.
 
@@ -158,6 +161,11 @@ def synthesize_route(
     onset : (int, callable), optional
         ``(section, gains)``: from that section on the record follows another gain
         source (a vehicle whose damper gave way part-way along the route).
+    phase : (ModelParameters, ModelParameters or None), optional
+        Give each channel the phase of the fixed-vehicle model of these parameters
+        (before and after ``onset``) at 0.2-1100 Hz instead of none: the channels'
+        cross-spectra then carry the transmissibilities of that car (its auto-spectra
+        stay those of ``gains``).
 
     Examples
     --------
@@ -200,6 +208,7 @@ def synthesize_route(
             sample_rate_hz,
             noise_psd,
             rng,
+            None if phase is None else phase[0] if first < change else phase[1],
         )
         for name in channels:
             pieces[name].append(run[name])
@@ -227,7 +236,29 @@ def synthesize_route(
     return record, truth
 
 
-def _synthesize_run(sections, lengths, gains, track, channels, fs, noise_psd, rng):
+def _phases(params, channels, f: np.ndarray, speed_mps: float) -> dict:
+    """{channel: (f.size,) unit complex}: the phase of the fixed model's H_c at ``f``
+    (1 outside the transfer grid's 0.2-1100 Hz)."""
+    grid = TransferGrid(params, channels)
+    t = grid.transfers({})
+    inside = (f >= GRID_RANGE_HZ[0]) & (f <= GRID_RANGE_HZ[1])
+    position = np.interp(
+        np.log(f[inside]), np.log(grid.frequencies_hz), np.arange(grid.frequencies_hz.size)
+    )
+    lower = np.minimum(np.floor(position).astype(int), grid.frequencies_hz.size - 2)
+    frac = (position - lower)[:, None]
+    lags = wheel_positions(params).time_lags_s(speed_mps)
+    e = np.exp(-2j * np.pi * f[inside, None] * lags[None, :])
+    out = {}
+    for name in channels:
+        h = np.sum((t[name][lower] * (1.0 - frac) + t[name][lower + 1] * frac) * e, axis=1)
+        phase = np.ones(f.size, complex)
+        phase[inside] = np.exp(1j * np.angle(h))
+        out[name] = phase
+    return out
+
+
+def _synthesize_run(sections, lengths, gains, track, channels, fs, noise_psd, rng, params=None):
     """Records (dict channel -> (sum(lengths),)) of consecutive sections at one speed.
 
     The roughness-scaled and the fixed part are synthesised separately over the whole run
@@ -250,9 +281,12 @@ def _synthesize_run(sections, lengths, gains, track, channels, fs, noise_psd, rn
             psd[-1] = 0.0  # no Nyquist term
         x = rng.normal(size=f.size) + 1j * rng.normal(size=f.size)
         drawn[part] = x * np.sqrt(psd * fs * n_fft / 4.0)  # E|X_k|^2 = S fs n / 2
+    phases = _phases(params, channels, f[1:], v) if params is not None else {}
     out = {}
     for name in channels:
         root = np.sqrt(np.concatenate([[0.0], unit.at(name, f[1:])]))
+        if name in phases:
+            root = root * np.concatenate([[1.0], phases[name]])
         long = np.fft.irfft(root * drawn["long"], n_fft)[:total]
         short = np.fft.irfft(root * drawn["short"], n_fft)[:total]
         sigma = np.sqrt(noise_psd.get(name, 0.0) * fs / 2.0)

@@ -84,6 +84,14 @@ def add_arguments(parser) -> None:
         help="an element changed by FACTOR from section SECTION on (default 0), e.g. "
         "secondary_damping=0.5@20 (statistics tier; the physics tier from section 0 only)",
     )
+    parser.add_argument(
+        "--phase",
+        action="store_true",
+        help="statistics tier: give every channel the fixed model's phase, so that the "
+        "channels' cross-spectra carry the car's transmissibilities (what `ridepsd identify` "
+        "fits besides the spectra); without, the channels are in phase with one another "
+        "(the physics tier always has the phases)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--params", help="parameter file (TOML); default: monitor parameters")
 
@@ -146,6 +154,7 @@ def main(args) -> int:
             noise_psd=noise,
             seed=args.seed,
             onset=(onset, opts.gains(args.model, degraded)) if args.degrade else None,
+            phase=(vehicle, degraded) if args.phase else None,
         )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -161,6 +170,7 @@ def main(args) -> int:
         "vehicle_factors": factors,
         "degrade": args.degrade,
         "degrade_from_section": onset if args.degrade else None,
+        "phase": args.tier == "physics" or args.phase,
         "seed": args.seed,
     }
     (out / "truth.json").write_text(json.dumps(document, indent=1))
