@@ -328,8 +328,12 @@ def test_a_run_at_speeds_where_the_bogie_spacing_cancels_the_body_bounce_says_so
 
     from ridepsd.estimation.models import fixed_gains
 
+    # (from the band spectra alone: the transmissibility, a ratio, holds the bounce
+    # however little the run excites it, and with it this run identifies the damping
+    # ratio too)
     record, truth = _reference_record(car, speeds_kmh=(40.0, 110.0), gains=fixed_gains)
-    found = _identify(record, truth, gains=fixed_gains)
+    alone = IdentifyOptions(transmissibility=False)
+    found = _identify(record, truth, gains=fixed_gains, options=alone)
     assert not found.modes["body_bounce"][1].identifiable
     (said,) = [m for m in found.messages if m.startswith("car-body bounce")]
     assert "hardly excited" in said
