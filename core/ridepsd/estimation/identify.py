@@ -595,13 +595,18 @@ def _fit(problem: _Problem, options: IdentifyOptions):
     bounds = np.log(options.factor_bounds)
     x = np.zeros(n_x)
     phi = np.zeros(n_phi)
-    # start each unknown roughness at its moment estimate with the base model
+    # start each unknown roughness at the median of its bands' moment estimates with the
+    # base model, over the bands the roughness dominates (a sum over every band let the
+    # axle box's short-wave part, where the base model overstates it, push the scale to
+    # its floor)
     if n_phi:
         mu, long = problem.evaluate(x, phi)
         for k, s in enumerate(problem.unknown):
-            inside = problem.section_of == s
-            ratio = np.sum(problem.dof[inside] * (problem.measured[inside] - (mu - long)[inside]))
-            phi[k] = np.log(max(ratio / np.sum(problem.dof[inside] * long[inside]), 1e-3))
+            inside = (problem.section_of == s) & (long >= 0.5 * mu)
+            if not inside.any():
+                inside = problem.section_of == s
+            ratio = (problem.measured[inside] - (mu - long)[inside]) / long[inside]
+            phi[k] = np.log(max(float(np.median(ratio)), 1e-3))
     value = _nll(problem, x, phi, precision)
     iterations = 0
     while iterations < options.max_iterations:
