@@ -2,8 +2,10 @@
 
 Each vehicle draws every vehicle parameter uniformly within +-20 % of the nominal one
 (seeded); a reference run (default 2.4 km: 40, 110 and 200 km/h, the roughness drawn per
-section) is synthesised through the *moving* model of that vehicle (harmonic solver),
-and identified against the nominal moving model (:func:`ridepsd.estimation.identify.
+section) is synthesised through the *moving* model of that vehicle (harmonic solver), the
+channels with the fixed model's phases (their cross-spectra carry the car's
+transmissibilities, as a measured run's do), and identified against the nominal moving
+model (:func:`ridepsd.estimation.identify.
 identify_vehicle`: fixed-model parameter ratios on the nominal moving gains). Prints
 JSON: per vehicle the true and identified factors with their intervals, the modes'
 errors, the time; and over all vehicles the coverage of the 95 % intervals of what was
@@ -14,7 +16,8 @@ standard errors would reach (what the data allow) and the reference length at wh
 that share would be 90 %.
 
     python scripts/identification_validation.py --vehicles 10 [--channels body_acc,bogie1_acc]
-        [--unknown-roughness] [--bands-per-decade 40] [--out out/identification_validation.json]
+        [--unknown-roughness] [--bands-per-decade 40] [--no-transmissibility]
+        [--out out/identification_validation.json]
 """
 
 from __future__ import annotations
