@@ -141,7 +141,17 @@ def damper_fault_200m(gains, params):
 
 @pytest.mark.parametrize(
     "module",
-    ["records", "spectra", "models", "synthesis", "route", "parametric", "identify", "diagnosis"],
+    [
+        "records",
+        "spectra",
+        "models",
+        "synthesis",
+        "route",
+        "parametric",
+        "transmissibility",
+        "identify",
+        "diagnosis",
+    ],
 )
 def test_estimation_docstring_examples_run(module):
     mod = importlib.import_module(f"ridepsd.estimation.{module}")

@@ -850,7 +850,8 @@ def identify_vehicle(
     Examples
     --------
     A vehicle whose secondary damper is 30 % softer than its drawing, two speeds of a
-    synthetic reference run with the roughness known:
+    synthetic reference run with the roughness known (the channels with their phases, so
+    that their cross-spectrum carries the transmissibility bogie -> car body):
 
     >>> from ridepsd import monitor_parameters
     >>> from ridepsd.estimation.models import fixed_gains
@@ -862,7 +863,7 @@ def identify_vehicle(
     >>> route = [RouteSection(20.0, 1.0)] * 4 + [RouteSection(40.0, 1.0)] * 4
     >>> channels = ("body_acc", "bogie1_acc")
     >>> record, truth = synthesize_route(route, fixed_gains(car), channels=channels,
-    ...                                  noise_psd=DEFAULT_NOISE_PSD, seed=3)
+    ...                                  noise_psd=DEFAULT_NOISE_PSD, seed=3, phase=(car, None))
     >>> estimator = EstimatorOptions(noise_psd=DEFAULT_NOISE_PSD)
     >>> found = identify_vehicle(section_spectra(record), fixed_gains(base), base,
     ...                          thetas=truth.theta, estimator=estimator)

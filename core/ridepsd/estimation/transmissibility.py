@@ -60,7 +60,7 @@ class PairModel:
 
     Built from the section's :class:`CrossSpectrum` and a
     :class:`~ridepsd.estimation.parametric.TransferGrid` holding both channels;
-    :meth:`values_many` gives the model's T at the bins for many parameter sets.
+    :meth:`values` gives the model's T at the bins for one parameter set.
     """
 
     cross: CrossSpectrum
@@ -112,10 +112,6 @@ class PairModel:
         gxy = (np.conj(hx) * hy * self.psd)[self.rows] @ self.kernel
         gxx = (np.abs(hx) ** 2 * self.psd)[self.rows] @ self.kernel
         return np.divide(gxy, gxx, out=np.zeros_like(gxy), where=gxx > 0)
-
-    def values_many(self, transfer_sets: list) -> np.ndarray:
-        """(n_sets, n) complex: :meth:`values` for each of ``transfer_sets``."""
-        return np.stack([self.values(t) for t in transfer_sets])
 
 
 def pooled_transmissibility(crosses: list, noise_x: float) -> tuple[np.ndarray, np.ndarray]:
