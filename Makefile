@@ -49,7 +49,7 @@ demo: $(STAMP)
 		--reference 3:0.43008 --reference 4:0.8064 --reference 5:0.32256
 	$(BIN)/ridepsd synthesize --out $(OUT)/degrading --vehicle-factors $(CAR) \
 		--degrade secondary_damping=0.5@20 --speeds-kmh 80,160 --sections-per-speed 20 \
-		--thetas 0.5,1.2,0.15,0.8,0.3,1,0.09,0.6 --seed 4
+		--thetas 0.5,1.2,0.15,0.8,0.3,1,0.09,0.6 --seed 4 --phase
 	$(BIN)/ridepsd estimate $(OUT)/degrading/record.csv --out $(OUT)/degrading.estimate \
 		--params $(OUT)/car/params.toml --truth $(OUT)/degrading/truth.json
 

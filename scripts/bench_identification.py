@@ -3,8 +3,9 @@
 - identification of a 2.4 km reference run (40, 110, 200 km/h; three channels, or
   ``--channels``; the roughness known), CPU and wall time, median of ``--runs``;
 - the fault diagnosis in service, one BLAS thread as the node runs it: per 200 m
-  section the evidence (each element's profile over its factor grid) and the window's
-  update (adding the sections' evidence, the test, the naming), CPU per call, medians;
+  section the evidence (each element's profile over its factor grid, the
+  transmissibility's model at the grid) and the window's update (adding the sections'
+  evidence, the test, the naming), CPU per call, medians;
 - with ``--predictor``: the predictor's cold start (default grid, ``--jobs`` processes,
   empty caches) for the identified car and for the drawing's, interleaved ``--runs``
   times in the same run: medians and the median of the paired ratios.
@@ -84,7 +85,7 @@ def main():
     gains = moving_gains(found.params)
     service = [RouteSection(160 / 3.6, thetas[k % 6]) for k in range(args.sections)]
     record, _ = synthesize_route(
-        service, moving_gains(car), channels=channels, noise_psd=noise, seed=2
+        service, moving_gains(car), channels=channels, noise_psd=noise, seed=2, phase=(car, None)
     )
     spectra = section_spectra(record)
     gains(160 / 3.6)

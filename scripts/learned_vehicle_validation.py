@@ -14,8 +14,10 @@ Per vehicle (every vehicle parameter uniform within +-20 % of nominal, seeded):
    element named, its factor's interval, the roughness bias.
 
 Records are synthesised through the moving model (harmonic solver) of the true
-vehicle; the estimator uses the moving model of the identified one. Prints a JSON
-summary (per speed band: interval coverage, bias in dB, flags) and writes it to --out.
+vehicle, with the channels' phases (the fixed model's, as in a measured record: the
+windows read the transmissibility bogie -> car body); the estimator uses the moving
+model of the identified one. Prints a JSON summary (per speed band: interval
+coverage, bias in dB, flags) and writes it to --out.
 
     python scripts/learned_vehicle_validation.py --vehicles 4 --sections 120 \
         [--channels body_acc,bogie1_acc] [--reference-speeds-kmh 40,110,200] [--faults]
@@ -153,7 +155,12 @@ def scores(estimates, truth, fault_truth=None, window=5) -> dict:
 def synthesize(car, channels, sections, seed):
     noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
     return synthesize_route(
-        sections, moving_gains(car), channels=channels, noise_psd=noise, seed=seed
+        sections,
+        moving_gains(car),
+        channels=channels,
+        noise_psd=noise,
+        seed=seed,
+        phase=(car, None),
     )
 
 

@@ -127,8 +127,15 @@ def learned(found):
 
 
 def _measure(car_params, sections, seed):
+    # with the channels' phases, as a measured record has them: the fault window reads
+    # the transmissibility bogie -> car body against the reference run's
     record, truth = synthesize_route(
-        sections, moving_gains(car_params), channels=CHANNELS, noise_psd=NOISE, seed=seed
+        sections,
+        moving_gains(car_params),
+        channels=CHANNELS,
+        noise_psd=NOISE,
+        seed=seed,
+        phase=(car_params, None),
     )
     return section_spectra(record), truth
 
@@ -392,6 +399,11 @@ def test_the_parameter_file_reads_back_as_the_identified_vehicle(found, tmp_path
     assert set(table["parameters"]) == set(found.parameters)
     assert table["discrepancy"] == pytest.approx(found.discrepancy)
     assert json.loads((tmp_path / "identification.json").read_text())["not_identifiable"]
+    # the transmissibility's reading, which the fault window compares with
+    reference = VehicleReference.from_table(table)
+    assert set(reference.transmissibility) == {"secondary_stiffness", "secondary_damping"}
+    for key, reading in reference.transmissibility.items():
+        assert reading == found.transmissibility[key]
 
 
 def test_unknown_roughness_is_estimated_with_the_vehicle(car):
@@ -585,6 +597,61 @@ def test_a_degraded_damper_is_flagged_named_and_sized(car, learned, element, fac
     assert len(holds) >= 0.8 * len(named)
     # the roughness estimated with the changed element: not dragged by the fault
     assert abs(np.mean(_error_db(route, truth))) < 0.3
+
+
+def _pair_windows(factor: float):
+    """1 km windows at 160 km/h of the drawing's car with the secondary stiffness x
+    ``factor``, the channels with their phases, against the drawing's exact model and a
+    reference whose transmissibility reads the secondary elements to 0.04 and 0.01 (what
+    a 2.4 km reference run at 40, 110 and 200 km/h gives: 0.039-0.062 and 0.008-0.021)."""
+    params = monitor_parameters()
+    car = apply_factors(params, {"secondary_stiffness": factor})
+    record, _ = synthesize_route(
+        [RouteSection(160 / 3.6, ROUTE_THETAS[k % len(ROUTE_THETAS)]) for k in range(10)],
+        moving_gains(car),
+        channels=CHANNELS,
+        noise_psd=NOISE,
+        seed=61,
+        phase=(car, None),
+    )
+    reference = VehicleReference(
+        se_log=dict.fromkeys(ELEMENTS, 0.02),
+        transmissibility={
+            "secondary_stiffness": (0.0, 0.04, 0.0),
+            "secondary_damping": (0.0, 0.01, 0.0),
+        },
+    )
+    options = EstimatorOptions(noise_psd=NOISE, reference=reference)
+    route = estimate_sections(
+        section_spectra(record), moving_gains(params), params, options=options
+    )
+    return [s for s in route.sections if s.fault_sections >= 5]
+
+
+def test_a_stiffer_secondary_spring_is_flagged_at_speed_from_the_transmissibility():
+    # secondary stiffness x 1.5 at 160 km/h: it moves the car body's auto-spectrum by at
+    # most 2.5 dB in three one-third-octave bands near 1 Hz, which a 1 km window of
+    # auto-spectra does not resolve at speed (alone they read these windows' spring with
+    # errors of 0.34-0.47: not diagnosable, none flagged); the transmissibility
+    # bogie -> car body on one 190 m segment per section (bins 0.23 Hz apart) reads it to
+    # about 0.07 with the reference's 0.04: ln 1.5 - ln 1.05 = 0.36 beyond the tolerance
+    # is 5 of them
+    windows = _pair_windows(1.5)
+    flagged = [s for s in windows if s.fault]
+    assert len(windows) >= 5 and len(flagged) >= 0.8 * len(windows)
+    assert all(s.diagnosis.element == "secondary_stiffness" for s in flagged)
+    holds = [s for s in flagged if s.diagnosis.low <= 1.5 <= s.diagnosis.high]
+    assert len(holds) >= 0.8 * len(flagged)
+
+
+def test_the_healthy_cars_transmissibility_flags_no_window():
+    # the same windows of the healthy car: its spring read within three of its errors
+    # of 1 (each window's error about 0.09 with the reference's)
+    windows = _pair_windows(1.0)
+    assert len(windows) >= 5 and not any(s.fault for s in windows)
+    for s in windows:
+        x = np.log(s.diagnosis.factors["secondary_stiffness"])
+        assert abs(x) < 3 * s.diagnosis.se_log["secondary_stiffness"]
 
 
 def test_the_car_body_and_bogie_alone_see_a_softer_primary_spring():

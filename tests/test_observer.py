@@ -9,6 +9,7 @@ import pytest
 
 from ridepsd.estimation.models import fixed_gains
 from ridepsd.estimation.route import estimate_record
+from ridepsd.estimation.spectra import section_spectra
 from ridepsd.estimation.synthesis import RouteSection, synthesize_route
 from ridepsd.online.monitor import Monitor
 from ridepsd.online.observer import Observer, ObserverSettings, StreamSpec, estimate_observed
@@ -68,6 +69,22 @@ def test_streamed_sections_equal_offline_sections_at_constant_speed(record, gain
             np.testing.assert_allclose(
                 spectrum.psd, reference.section.spectra[name].psd, rtol=1e-12
             )
+
+
+def test_streamed_sections_keep_the_pairs_cross_spectrum_as_offline_sections(gains):
+    # the fault window reads the transmissibility bogie -> car body from each section's
+    # cross-spectrum: online as offline, the same samples, so equal to rounding (1e-12)
+    channels = ("body_acc", "bogie1_acc", "wheel1_acc")
+    record, _ = synthesize_route([RouteSection(SPEED, 1.27)] * 3, gains, channels=channels)
+    offline = section_spectra(record)
+    closed = _feed(Observer(_settings(record.channels)), record)
+    assert [s.index for s in closed] == [s.index for s in offline]
+    for section, reference in zip(closed, offline, strict=True):
+        assert list(section.cross) == list(reference.cross) == [("bogie1_acc", "body_acc")]
+        for pair, cross in section.cross.items():
+            assert cross.nperseg == reference.cross[pair].nperseg
+            np.testing.assert_allclose(cross.gxy, reference.cross[pair].gxy, rtol=1e-12)
+            np.testing.assert_allclose(cross.gxx, reference.cross[pair].gxx, rtol=1e-12)
 
 
 def test_gaps_and_late_samples_are_counted_and_discard_their_segments(record):

@@ -64,6 +64,13 @@ from ridepsd.estimation.identify import (
     section_covariance,
 )
 from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
+from ridepsd.estimation.transmissibility import (
+    MIN_PAIR_SEGMENTS,
+    PairModel,
+    effective_segments,
+    pair_nll,
+    pooled_transmissibility,
+)
 
 __all__ = [
     "ELEMENTS",
@@ -105,6 +112,13 @@ class SectionEvidence:
         (channel, centre Hz) of each band: the discrepancy's identity across sections.
     speed_mps : float
         The section's speed.
+    pair : PairModel or None
+        The section's transmissibility bins (when the reference has a transmissibility
+        reference and the section the pair's cross-spectrum).
+    pair_values : ndarray (n_elements, n_grid, n_bins) complex or None
+        The model's T at those bins at each grid factor.
+    noise_x : float
+        The white noise floor of the pair's x channel, (m/s²)²/Hz.
     """
 
     profile: np.ndarray
@@ -115,6 +129,9 @@ class SectionEvidence:
     discrepancy_scores: np.ndarray | None = field(default=None, repr=False, compare=False)
     band_keys: tuple = ()
     speed_mps: float = float("nan")
+    pair: PairModel | None = field(default=None, repr=False, compare=False)
+    pair_values: np.ndarray | None = field(default=None, repr=False, compare=False)
+    noise_x: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -204,6 +221,14 @@ class VehicleReference:
         An element with a larger window error is not diagnosable there.
     level : float
         Of the reported factor intervals.
+    transmissibility : dict of str -> (float, float, float)
+        Per element the ln factor, its standard error and tau that the reference run's
+        transmissibility reads (the table's ``transmissibility_log``,
+        ``transmissibility_se_log``, ``transmissibility_tau_log``;
+        :attr:`~ridepsd.estimation.identify.VehicleIdentification.transmissibility`): the
+        window's own transmissibility reading of those elements (the secondary
+        suspension's) is tested against it in place of the auto-spectra's. Empty:
+        auto-spectra only.
 
     Examples
     --------
@@ -219,6 +244,7 @@ class VehicleReference:
     min_change: float = MIN_CHANGE
     max_se: float = 0.25
     level: float = 0.95
+    transmissibility: dict = field(default_factory=dict)
     _grids: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
@@ -228,13 +254,20 @@ class VehicleReference:
         car held). Without a table (the nominal vehicle) or an entry, every element is
         known to ``unknown_se_log``, the identification prior's spread."""
         entries = (table or {}).get("parameters", {})
-        se, bend = {}, {}
+        se, bend, pair = {}, {}, {}
         for key in kwargs.get("elements", ELEMENTS):
             value = entries.get(key, {}).get("change_se_log", unknown_se_log)
             se[key] = float(value) if np.isfinite(value) else float(unknown_se_log)
             value = entries.get(key, {}).get("change_bend_se", 0.0)
             bend[key] = float(value) if np.isfinite(value) else 0.0
-        return cls(se_log=se, bend_se=bend, **kwargs)
+            read = entries.get(key, {})
+            if "transmissibility_log" in read and "transmissibility_se_log" in read:
+                pair[key] = (
+                    float(read["transmissibility_log"]),
+                    float(read["transmissibility_se_log"]),
+                    float(read.get("transmissibility_tau_log", 0.0)),
+                )
+        return cls(se_log=se, bend_se=bend, transmissibility=pair, **kwargs)
 
     def _transfer(self, params, channels) -> TransferGrid:
         key = (params, tuple(channels))
@@ -246,7 +279,8 @@ class VehicleReference:
 
     def evidence(self, section, gains, params, options) -> SectionEvidence | None:
         """The :class:`SectionEvidence` of ``section`` (None without usable bands), on
-        bands that resolve every Welch bin at the low end (``resolved_bands``)."""
+        bands that resolve every Welch bin at the low end (``resolved_bands``); with the
+        transmissibility when the reference has one."""
         channels = tuple(c for c in section.spectra if c in CHANNEL_NAMES)
         if not channels:
             return None
@@ -271,6 +305,12 @@ class VehicleReference:
         relative = section_covariance(model, t0, mu_dict) / np.outer(mu0, mu0)
         h, j, s = _sandwich(0.5 * dof, theta, a, c, relative)
         tau = model.per_band(options.discrepancy)
+        pair, pair_values, noise_x = None, None, 0.0
+        if self.transmissibility:
+            pair, pair_values = _pair_evidence(section, transfer, sets, options)
+            if pair is not None:
+                noise_x = float(options.noise_psd.get(pair.cross.x, 0.0))
+                pair_values = pair_values.reshape(n_e, n_g, -1)
         return SectionEvidence(
             profile,
             theta,
@@ -280,6 +320,9 @@ class VehicleReference:
             discrepancy_scores=s * tau if np.any(tau > 0) else None,
             band_keys=model.band_keys,
             speed_mps=float(section.speed_mps),
+            pair=pair,
+            pair_values=pair_values,
+            noise_x=noise_x,
         )
 
     def diagnose(self, window: list, false_alarm: float) -> FaultDiagnosis | None:
@@ -292,9 +335,18 @@ class VehicleReference:
         j = np.sum([e.score_variance for e in window], axis=0) + _persistent_variance(window)
         ratio = np.divide(j, h, out=np.ones_like(h), where=h > 0)  # sandwich J / H
         z_level = scipy.stats.norm.ppf(0.5 + self.level / 2)
+        pair_profile = _pair_profile(window)
         diagnosable = []
         rows = []
         for i, key in enumerate(self.elements):
+            if pair_profile is not None and key in self.transmissibility:
+                row = self._pair_row(key, pair_profile[i])
+                # where the window's transmissibility does not see the element (few
+                # segments at speed), its auto-spectra still may
+                if row is not None:
+                    diagnosable.append(key)
+                    rows.append(row)
+                    continue
             x, curvature = _minimum(total[i])
             # the window's error at the reference: the expected information there, with
             # the sandwich ratio (what decides whether the window can see the element,
@@ -357,6 +409,33 @@ class VehicleReference:
             change_z=change_z,
         )
 
+    def _pair_row(self, key: str, profile: np.ndarray):
+        """(key, x, se, gain, z) of element ``key`` from the window's transmissibility
+        profile, against the reference run's reading
+        (:attr:`~ridepsd.estimation.identify.VehicleIdentification.transmissibility`);
+        None when the window's reading is no sharper than ``max_se`` (few segments at
+        speed: the auto-spectra decide then)."""
+        x_ref, se_mean, tau = self.transmissibility[key]
+        # the reading's error over the run's speeds and its spread between them (the
+        # identified car's other errors project on the element differently at each)
+        se_ref = float(np.hypot(se_mean, tau))
+        x_raw, curvature = _minimum(profile)
+        # the window's own error at its minimum: under a change the F law's heavy tails
+        # flatten the profile at the reference, which says nothing of what the window sees
+        if not (curvature > 0 and np.sqrt(1.0 / curvature) < self.max_se):
+            return None
+        x = x_raw - x_ref
+        se = float(np.sqrt(1.0 / curvature + se_ref**2))
+        gain = _value_at(profile, x_ref) - _value_at(profile, x_raw)
+        excess = abs(x) - self.min_change
+        if excess <= 0:
+            z = excess / se
+        else:
+            edge = x_ref + float(np.copysign(self.min_change, x))
+            rise = _value_at(profile, edge) - _value_at(profile, x_raw)
+            z = float(excess / np.sqrt(excess**2 / (2.0 * rise) + se_ref**2)) if rise > 0 else 0.0
+        return key, x, se, gain, z
+
     def _change_z(self, profile, ratio, x, se, reference_variance) -> float:
         """How many standard errors the window's ln factor ``x`` lies beyond the
         tolerance ``min_change``: the signed root of the likelihood ratio against the
@@ -402,6 +481,67 @@ def _profile(measured, dof, a, c, iterations: int = 30):
     theta = np.exp(phi)
     mu = theta[..., None] * a + c
     return theta, np.sum(w * (np.log(mu) + measured / mu), axis=-1)
+
+
+def _pair_evidence(section, transfer: TransferGrid, sets: list, options):
+    """(PairModel, its values (n_sets, n_bins)) of the section's first cross-spectrum
+    whose channels the transfer holds, or (None, None)."""
+    for (x, y), cross in section.cross.items():
+        if x in transfer.channels and y in transfer.channels:
+            pair = PairModel.build(cross, transfer, options.track)
+            if pair is not None:
+                return pair, np.stack([pair.values(transfer.transfers(f)) for f in sets])
+    return None, None
+
+
+# the relative error of the identified car's transmissibility in one bin, a floor under
+# the window's estimated variance: the reference run's reading of the secondary spring
+# spreads 0.02-0.08 in ln factor between its speeds, and T moves about as much
+PAIR_MODEL_ERROR = 0.05
+# a window's transmissibility that no element's change explains better than this many
+# times its expected scatter is not the reference's kind (:func:`_pair_profile`): at the
+# best element 0.7-5.0 on windows with the channels' phases, healthy or faulty, 120-210
+# on a record synthesised without them
+MAX_WINDOW_PAIR_CHI2 = 10.0
+
+
+def _pair_profile(window: list) -> np.ndarray | None:
+    """The window's transmissibility -ln L (n_e, n_g): the sections of one bin grid
+    pooled (:func:`pooled_transmissibility`, :func:`pair_nll`), the grids' sums added;
+    None without any, or when no element's change explains it (at every grid factor of
+    every element the bins' |T^ - T|² / var exceed :data:`MAX_WINDOW_PAIR_CHI2` times
+    their mean: a record whose cross-phases are not the reference's, a sensor turned
+    over; the auto-spectra decide then, as without the pair)."""
+    groups: dict = {}
+    for e in window:
+        if e.pair is not None:
+            c = e.pair.cross
+            groups.setdefault((c.x, c.y, c.nperseg, c.sample_rate_hz), []).append(e)
+    total, scatter, bins = None, 0.0, 0
+    for members in groups.values():
+        # the residual's variance is estimated from the segments themselves: with fewer
+        # than MIN_PAIR_SEGMENTS it is no estimate (one segment is coherent by itself)
+        segments = sum(e.pair.cross.segments for e in members)
+        if segments < MIN_PAIR_SEGMENTS:
+            continue
+        t_hat, variance = pooled_transmissibility(
+            [e.pair.cross for e in members], members[0].noise_x
+        )
+        # a bin where the car body follows the bogie almost exactly (coherence near 1
+        # over a window's few long segments) is no sharper than the identified car's
+        # own T there
+        variance = np.maximum(variance, (PAIR_MODEL_ERROR * np.abs(t_hat)) ** 2)
+        model = np.mean([e.pair_values for e in members], axis=0)  # (n_e, n_g, bins)
+        nll = pair_nll(t_hat, variance, model, segments)
+        total = nll if total is None else total + nll
+        m = 2.0 * (effective_segments(segments) - 1.0)  # F(2, m), mean m / (m - 2)
+        scatter = scatter + np.sum(np.abs(t_hat - model) ** 2 / variance, axis=-1) * (
+            (m - 2.0) / m if m > 2.0 else 1.0
+        )
+        bins += t_hat.size
+    if total is None or np.min(scatter / bins) > MAX_WINDOW_PAIR_CHI2:
+        return None
+    return total
 
 
 def _persistent_variance(window: list) -> np.ndarray | float:

@@ -100,12 +100,13 @@ CHANNEL_NAMES = {
 # How a reference run is cut: sections of 400 m and car-body segments of 100 m, so that
 # the car body's own modes (near 1 Hz) fall in its bands at the lower speeds (with 50 m
 # segments in 200 m sections its lowest band with two bins is above 2 Hz at 60 km/h);
-# with the cross-spectrum bogie -> car body on 100 m segments (the secondary
-# suspension's transmissibility, fitted with the bands)
+# with the cross-spectrum bogie -> car body (SectionOptions' default pairs: the secondary
+# suspension's transmissibility, fitted with the bands) on 100 m segments at every speed
+# (the run's 400 m sections hold three or more)
 IDENTIFICATION_SECTIONS = SectionOptions(
     section_length_m=400.0,
     segment_length_m=dict.fromkeys(CAR_BODY_CHANNELS, 100.0),
-    transmissibility_pairs=(("bogie1_acc", "body_acc"),),
+    transmissibility_segment_m=100.0,
 )
 
 
@@ -268,6 +269,12 @@ class VehicleIdentification:
         Per channel the standard error of its own ln roughness scale that the
         parameters' error causes, the mean over the reference sections: the same in
         every later section (:func:`carry_identification`).
+    transmissibility : dict of str -> (float, float, float)
+        Per secondary element (:data:`PAIR_ELEMENTS`) what the reference run's
+        transmissibility alone reads against the identified car, the rest held: ln
+        factor, its standard error, and tau, the spread between the run's speeds beyond
+        their errors (DerSimonian-Laird): what a fault window's own transmissibility
+        reading is compared with. Empty without the pair.
     """
 
     base: ModelParameters
@@ -286,6 +293,7 @@ class VehicleIdentification:
     parameter_se_log: dict = field(default_factory=dict)
     change_bend_se: dict = field(default_factory=dict)
     mode_tolerance: tuple = field(default_factory=lambda: IdentifyOptions().mode_tolerance)
+    transmissibility: dict = field(default_factory=dict)
 
     def estimator_options(self, options: EstimatorOptions | None = None) -> EstimatorOptions:
         """``options`` carrying this identification's model discrepancy and its
@@ -327,6 +335,21 @@ class VehicleIdentification:
                     **(
                         {"change_bend_se": self.change_bend_se[k]}
                         if k in self.change_bend_se
+                        else {}
+                    ),
+                    **(
+                        dict(
+                            zip(
+                                (
+                                    "transmissibility_log",
+                                    "transmissibility_se_log",
+                                    "transmissibility_tau_log",
+                                ),
+                                self.transmissibility[k],
+                                strict=True,
+                            )
+                        )
+                        if k in self.transmissibility
                         else {}
                     ),
                     "identifiable": e.identifiable,
@@ -1128,6 +1151,7 @@ def _result(problem, fit: _Fit, params, options) -> VehicleIdentification:
         parameter_se_log=_parameter_error(problem, cov_x, d, t),
         change_bend_se=_change_bending(problem, x, phi, cov_x, d),
         mode_tolerance=tuple(options.mode_tolerance),
+        transmissibility=_pair_reading(problem, x),
     )
 
 
@@ -1192,6 +1216,48 @@ def _change_bending(problem: _Problem, x, phi, cov_x, d, step: float = 0.01) -> 
             ratios.append(float(g @ cov_x @ g) / ln_f**2)
         if ratios:
             out[key] = float(np.sqrt(max(np.mean(ratios), 0.0)))
+    return out
+
+
+# the elements the transmissibility bogie -> car body reads for a fault window: the
+# secondary suspension it spans
+PAIR_ELEMENTS = ("secondary_stiffness", "secondary_damping")
+
+
+def _pair_reading(problem: _Problem, x: np.ndarray) -> dict:
+    """Per element of :data:`PAIR_ELEMENTS` (ln factor, se, tau) that the reference's
+    transmissibility alone reads against the car at ``x``, the rest held
+    (:attr:`VehicleIdentification.transmissibility`): one Gauss-Newton step per bin grid
+    (about one speed), the grids combined by DerSimonian-Laird."""
+    if not problem.pairs:
+        return {}
+    r, jr = problem.pair_residual(x), problem.pair_jacobian(x)
+    out = {}
+    for key in PAIR_ELEMENTS:
+        if key not in problem.keys:
+            continue
+        i = problem.keys.index(key)
+        reads, start = [], 0
+        for g in problem.pairs:
+            rows = slice(start, start + 2 * g.t_hat.size)
+            start = rows.stop
+            information = float(jr[rows, i] @ jr[rows, i])
+            if information > 0:
+                reads.append((-float(jr[rows, i] @ r[rows]) / information, 1.0 / information))
+        if not reads:
+            continue
+        xs, vs = np.array(reads).T
+        w = 1.0 / vs
+        mean = np.sum(w * xs) / np.sum(w)
+        q = float(np.sum(w * (xs - mean) ** 2))
+        spread = np.sum(w) - np.sum(w**2) / np.sum(w)
+        tau2 = max(0.0, (q - (len(xs) - 1)) / spread) if spread > 0 else 0.0
+        w = 1.0 / (vs + tau2)
+        out[key] = (
+            float(np.sum(w * xs) / np.sum(w)),
+            float(np.sqrt(1.0 / np.sum(w))),
+            float(np.sqrt(tau2)),
+        )
     return out
 
 

@@ -55,6 +55,9 @@ __all__ = [
 # car-body sensors (centre and above the pivots) see the slow car-body modes: longer segments
 DEFAULT_SEGMENT_LENGTH_M = dict.fromkeys(CAR_BODY_CHANNELS, 50.0)
 FALLBACK_SEGMENT_LENGTH_M = 25.0
+# channel pairs (x, y) whose cross-spectrum a section keeps: the secondary suspension's
+# transmissibility, the car body seen from the bogie
+DEFAULT_TRANSMISSIBILITY_PAIRS = (("bogie1_acc", "body_acc"),)
 
 
 @dataclass(frozen=True)
@@ -75,13 +78,14 @@ class SectionOptions:
         Sections slower than this (standstill) are skipped.
     transmissibility_pairs : tuple of (str, str)
         Channel pairs (x, y) whose cross-spectrum each section keeps
-        (:class:`CrossSpectrum`), when both are recorded; none by default (the
-        identification's sections keep bogie -> car body,
-        :data:`~ridepsd.estimation.identify.IDENTIFICATION_SECTIONS`).
-    transmissibility_segment_m : float
-        Their common Welch segment, m of track: long enough to resolve the car body's
-        modes near 1 Hz (bins v / 100 m apart) and to keep the bogies' 17.5 m lag a small
-        part of a segment, short enough for three segments in a 200 m section.
+        (:class:`CrossSpectrum`), when both are recorded.
+    transmissibility_segment_m : float or None
+        Their common Welch segment, m of track; None (default): 0.95 of a section, one
+        Hann segment per section that a window pools with its neighbours'. A segment that
+        long resolves the car body's bounce at speed (bins 0.26 Hz apart at 180 km/h,
+        against a half-power width 2 zeta f of about 0.4 Hz near 1 Hz; 100 m segments
+        smear it over two bins there, and a stiffer secondary spring went unseen above
+        110 km/h).
     """
 
     section_length_m: float = 200.0
@@ -89,8 +93,8 @@ class SectionOptions:
     max_speed_change: float = 0.05
     min_segments: int = 4
     min_speed_mps: float = 2.0
-    transmissibility_pairs: tuple = ()
-    transmissibility_segment_m: float = 100.0
+    transmissibility_pairs: tuple = DEFAULT_TRANSMISSIBILITY_PAIRS
+    transmissibility_segment_m: float | None = None
 
     def __post_init__(self):
         if not self.section_length_m > 0:
@@ -99,7 +103,7 @@ class SectionOptions:
             raise ValueError(f"max_speed_change = {self.max_speed_change!r}: need 0..1")
         if self.min_segments < 1:
             raise ValueError(f"min_segments = {self.min_segments!r}: need >= 1")
-        if not self.transmissibility_segment_m > 0:
+        if self.transmissibility_segment_m is not None and not self.transmissibility_segment_m > 0:
             raise ValueError(
                 f"transmissibility_segment_m = {self.transmissibility_segment_m!r}: need > 0"
             )
@@ -418,7 +422,7 @@ def cross_spectrum(
     pair: tuple, x: np.ndarray, y: np.ndarray, speed: np.ndarray, fs: float, options
 ) -> CrossSpectrum | None:
     """Two channels' Welch spectra over one section's samples, on Hann segments of
-    about ``options.transmissibility_segment_m`` (half overlapping; a segment with a
+    ``options.transmissibility_segment_m`` (half overlapping; a segment with a
     bad sample in either channel, or whose speed leaves +-``max_speed_change``, is left
     out). None without a good segment.
 
@@ -426,16 +430,18 @@ def cross_spectrum(
     --------
     >>> import numpy as np
     >>> rng = np.random.default_rng(1)
+    >>> options = SectionOptions(transmissibility_segment_m=100.0)
     >>> x = rng.normal(size=20480)
     >>> y = 2.0 * x  # y = 2 x: the transmissibility is 2, coherence 1
-    >>> c = cross_spectrum(("a", "b"), x, y, np.full(x.size, 20.0), 2048.0, SectionOptions())
+    >>> c = cross_spectrum(("a", "b"), x, y, np.full(x.size, 20.0), 2048.0, options)
     >>> c.segments, bool(np.allclose(c.gxy[1:] / c.gxx[1:], 2.0))
     (3, True)
     """
     # quantised to steps of 2^(1/32) (2.2 %): sections at about one speed share a bin
     # grid, so that a window can pool their spectra bin by bin
     # (from the median speed: a speed ramp at the start of a section does not move it)
-    exact = fs * options.transmissibility_segment_m / float(np.median(speed))
+    length_m = options.transmissibility_segment_m or 0.95 * options.section_length_m
+    exact = fs * length_m / float(np.median(speed))
     nperseg = round(2.0 ** (round(32.0 * np.log2(max(exact, 16.0))) / 32.0))
     nperseg = nperseg + nperseg % 2
     bad = np.isnan(x) | np.isnan(y)

@@ -36,7 +36,9 @@ __all__ = [
     "TRANSMISSIBILITY_BAND_HZ",
     "PairGroup",
     "PairModel",
+    "effective_segments",
     "pair_groups",
+    "pair_nll",
     "pooled_transmissibility",
 ]
 
@@ -46,6 +48,26 @@ TRANSMISSIBILITY_BAND_HZ = (0.5, 10.0)
 # Hann, half overlap: neighbouring segments' periodograms correlate 0.167 (squared
 # 0.028); K segments count as K / (1 + 2 * 0.028 (1 - 1 / K))
 _HANN_OVERLAP_RHO2 = 0.0278
+
+
+def effective_segments(k: int) -> float:
+    """The number of independent segments ``k`` half-overlapping Hann segments count
+    as (neighbours' periodograms correlate 0.167)."""
+    return k / (1.0 + 2.0 * _HANN_OVERLAP_RHO2 * (1.0 - 1.0 / k))
+
+
+def pair_nll(t_hat, variance, model, segments: int) -> np.ndarray:
+    """-ln L of the model's T ``model`` (..., n) against T^ and its estimated variance
+    (n,) from ``segments`` pooled segments, summed over the bins.
+
+    The variance is itself estimated from the segments (the measured coherence), so
+    s = |T^ - T|² / var follows F(2, 2 (n - 1)) rather than the exponential law of a
+    known variance (Bendat and Piersol, the frequency response's confidence region):
+    -ln L = (1 + m / 2) ln(1 + 2 s / m) per bin, m = 2 (n - 1), which is s for many
+    segments and keeps a window of few from reading its scatter as a change."""
+    m = 2.0 * (effective_segments(segments) - 1.0)
+    s = np.abs(t_hat - model) ** 2 / variance
+    return np.sum((1.0 + m / 2.0) * np.log1p(2.0 * s / m), axis=-1)
 
 
 def _bins(cross: CrossSpectrum) -> np.ndarray:
@@ -123,12 +145,13 @@ def pooled_transmissibility(crosses: list, noise_x: float) -> tuple[np.ndarray, 
     >>> import numpy as np
     >>> from ridepsd.estimation.spectra import SectionOptions, cross_spectrum
     >>> rng = np.random.default_rng(2)
+    >>> options = SectionOptions(transmissibility_segment_m=100.0)  # 3 segments each
     >>> sections = []
     >>> for _ in range(5):  # y = 0.5 x + noise: T = 0.5, coherence 0.96
     ...     x = rng.normal(size=20480)
     ...     y = 0.5 * x + 0.1 * rng.normal(size=x.size)
     ...     speed = np.full(x.size, 20.0)
-    ...     sections.append(cross_spectrum(("x", "y"), x, y, speed, 2048.0, SectionOptions()))
+    ...     sections.append(cross_spectrum(("x", "y"), x, y, speed, 2048.0, options))
     >>> t, var = pooled_transmissibility(sections, noise_x=0.0)
     >>> z = np.abs(t - 0.5) ** 2 / var  # complex: exponential with mean 1
     >>> bool(0.7 < z.mean() < 1.3)
@@ -142,7 +165,7 @@ def pooled_transmissibility(crosses: list, noise_x: float) -> tuple[np.ndarray, 
     gxx = np.maximum(gxx_all - noise, 0.05 * gxx_all)
     gyy = sum(w * c.segments * c.gyy[bins] for w, c in zip(weights, crosses, strict=True))
     gxy = sum(w * c.segments * c.gxy[bins] for w, c in zip(weights, crosses, strict=True))
-    n = k / (1.0 + 2.0 * _HANN_OVERLAP_RHO2 * (1.0 - 1.0 / k))
+    n = effective_segments(k)
     residual = np.maximum(gyy * gxx - np.abs(gxy) ** 2, 1e-12 * gyy * gxx)
     return gxy / gxx, residual / (max(n - 1.0, 1.0) * gxx**2)
 

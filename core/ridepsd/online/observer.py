@@ -27,7 +27,8 @@ messages' stamps (s); nothing depends on when a message arrives.
   (``<channel>:offset``), and the Welch spectra are taken
   (:func:`ridepsd.estimation.spectra.channel_spectrum`) — the same as offline
   :func:`ridepsd.estimation.spectra.section_spectra`, to rounding, on a record of one rate
-  at constant speed.
+  at constant speed, with the cross-spectra of its transmissibility pairs
+  (:func:`ridepsd.estimation.spectra.cross_spectrum`) for two channels on one sample grid.
 
 :func:`estimate_observed` then estimates a closed section
 (:func:`ridepsd.estimation.roughness.estimate_section`) and drops a channel whose own
@@ -47,7 +48,12 @@ from ridepsd.errors import NotPreparedError
 from ridepsd.estimation.models import GainSource
 from ridepsd.estimation.records import RecordChecks, mark_bad_samples
 from ridepsd.estimation.roughness import EstimatorOptions, SectionEstimate, estimate_section
-from ridepsd.estimation.spectra import SectionOptions, SectionSpectra, channel_spectrum
+from ridepsd.estimation.spectra import (
+    SectionOptions,
+    SectionSpectra,
+    channel_spectrum,
+    cross_spectrum,
+)
 from ridepsd.model.channels import MEASURABLE_CHANNELS
 from ridepsd.model.params import ModelParameters
 
@@ -323,7 +329,7 @@ class Observer:
 
     def _close(self, start_s, start_m, end_s, end_m) -> SectionSpectra:
         options = self.settings.sections
-        spectra, discarded = {}, {}
+        spectra, discarded, kept = {}, {}, {}
         for name, stream in self._streams.items():
             if stream.origin_s is None:
                 discarded[f"{name}:dropped"] = 1
@@ -353,6 +359,7 @@ class Observer:
             result = channel_spectrum(name, x, speed, stream.fs, options, discarded)
             if result is not None:
                 spectra[name] = result
+            kept[name] = (x, speed, stream.fs, times[0])
         section = SectionSpectra(
             index=self._index,
             start_m=float(start_m),
@@ -362,6 +369,7 @@ class Observer:
             speed_mps=float((end_m - start_m) / (end_s - start_s)),
             spectra=spectra,
             discarded=discarded,
+            cross=_cross_spectra(kept, options),
         )
         self._index += 1
         self.counts["sections_closed"] += 1
@@ -371,6 +379,23 @@ class Observer:
         self._distances = self._distances[k:]
         self._start = (end_s, end_m)
         return section
+
+
+def _cross_spectra(kept: dict, options: SectionOptions) -> dict:
+    """The section's cross-spectra of ``options.transmissibility_pairs`` from the kept
+    channels ({name: (samples, speed, rate, first sample's time)}), as
+    :func:`~ridepsd.estimation.spectra.section_spectra` takes them: for a pair sampled on
+    one grid (equal rates, first samples within half a sample, equal lengths) only."""
+    out = {}
+    for pair in options.transmissibility_pairs:
+        if not all(c in kept for c in pair):
+            continue
+        (x, speed, fs, t0), (y, _, fs_y, t0_y) = kept[pair[0]], kept[pair[1]]
+        if fs == fs_y and abs(t0 - t0_y) < 0.5 / fs and x.size == y.size:
+            found = cross_spectrum(tuple(pair), x, y, speed, fs, options)
+            if found is not None:
+                out[tuple(pair)] = found
+    return out
 
 
 def estimate_observed(
