@@ -16,6 +16,7 @@ executor.
 from __future__ import annotations
 
 import importlib
+import signal
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -250,9 +251,15 @@ class BagRecorder(Node):
             )
 
     def _write(self, topic: str, raw: bytes) -> None:
-        self.writer.write(self.connections[topic], self.stamp(), raw)
-        self.received[topic] += 1
-        self.count += 1
+        # Ctrl-C waits until the message is written and counted: a KeyboardInterrupt
+        # between the two left a bag one message longer than the count it printed
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self.writer.write(self.connections[topic], self.stamp(), raw)
+            self.received[topic] += 1
+            self.count += 1
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
     def close(self) -> None:
         """Finish the bag file."""
