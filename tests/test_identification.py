@@ -599,15 +599,19 @@ def test_a_degraded_damper_is_flagged_named_and_sized(car, learned, element, fac
     assert abs(np.mean(_error_db(route, truth))) < 0.3
 
 
-def _pair_windows(factor: float):
-    """1 km windows at 160 km/h of the drawing's car with the secondary stiffness x
-    ``factor``, the channels with their phases, against the drawing's exact model and a
-    reference whose transmissibility reads the secondary elements to 0.04 and 0.01 (what
-    a 2.4 km reference run at 40, 110 and 200 km/h gives: 0.039-0.062 and 0.008-0.021)."""
+def _pair_windows(factor: float, speeds_kmh=(160,) * 10):
+    """1 km windows of the drawing's car with the secondary stiffness x ``factor`` over
+    200 m sections at ``speeds_kmh``, the channels with their phases, against the
+    drawing's exact model and a reference whose transmissibility reads the secondary
+    elements to 0.04 and 0.01 (what a 2.4 km reference run at 40, 110 and 200 km/h gives:
+    0.038-0.054 and 0.008-0.017)."""
     params = monitor_parameters()
     car = apply_factors(params, {"secondary_stiffness": factor})
     record, _ = synthesize_route(
-        [RouteSection(160 / 3.6, ROUTE_THETAS[k % len(ROUTE_THETAS)]) for k in range(10)],
+        [
+            RouteSection(v / 3.6, ROUTE_THETAS[k % len(ROUTE_THETAS)])
+            for k, v in enumerate(speeds_kmh)
+        ],
         moving_gains(car),
         channels=CHANNELS,
         noise_psd=NOISE,
@@ -617,8 +621,8 @@ def _pair_windows(factor: float):
     reference = VehicleReference(
         se_log=dict.fromkeys(ELEMENTS, 0.02),
         transmissibility={
-            "secondary_stiffness": (0.0, 0.04, 0.0),
-            "secondary_damping": (0.0, 0.01, 0.0),
+            "secondary_stiffness": (0.0, 0.04),
+            "secondary_damping": (0.0, 0.01),
         },
     )
     options = EstimatorOptions(noise_psd=NOISE, reference=reference)
@@ -642,6 +646,31 @@ def test_a_stiffer_secondary_spring_is_flagged_at_speed_from_the_transmissibilit
     assert all(s.diagnosis.element == "secondary_stiffness" for s in flagged)
     holds = [s for s in flagged if s.diagnosis.low <= 1.5 <= s.diagnosis.high]
     assert len(holds) >= 0.8 * len(flagged)
+
+
+def test_the_reference_readings_scatter_widens_their_combined_error():
+    # three speeds' readings of one element, each known to 0.05: within their errors the
+    # mean's error is 0.05 / sqrt(3) = 0.0289; one reading 0.2 out (q = 10.67 against
+    # its expectation k - 1 = 2) widens it by sqrt(10.67 / 2) = 2.31 to 0.0667
+    from ridepsd.estimation.identify import _combined_reading
+
+    variances = np.full(3, 0.05**2)
+    mean, se = _combined_reading(np.array([0.01, -0.01, 0.0]), variances)
+    assert mean == pytest.approx(0.0, abs=1e-12) and se == pytest.approx(0.0289, abs=1e-4)
+    mean, se = _combined_reading(np.array([0.0, 0.0, 0.2]), variances)
+    assert mean == pytest.approx(0.0667, abs=1e-4) and se == pytest.approx(0.0667, abs=1e-4)
+
+
+def test_a_window_across_a_change_of_speed_reads_the_spring_from_both_speeds():
+    # 140 and 160 km/h alternating every three sections: every window holds two bin
+    # grids of two or three one-segment sections each. Read from both grids' few segments
+    # (the F law weighs them) the stiffer spring is flagged as at one speed; requiring
+    # four segments per grid left every such window to the auto-spectra, which do not
+    # see the spring at these speeds (none flagged)
+    windows = _pair_windows(1.5, speeds_kmh=(140,) * 3 + (160,) * 3 + (140,) * 3 + (160,) * 3)
+    flagged = [s for s in windows if s.fault]
+    assert len(windows) == 8 and len(flagged) >= 0.8 * len(windows)
+    assert all(s.diagnosis.element == "secondary_stiffness" for s in flagged)
 
 
 def test_the_healthy_cars_transmissibility_flags_no_window():

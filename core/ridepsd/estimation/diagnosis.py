@@ -65,7 +65,6 @@ from ridepsd.estimation.identify import (
 )
 from ridepsd.estimation.parametric import PARAMETERS, SectionModel, TransferGrid, parameter
 from ridepsd.estimation.transmissibility import (
-    MIN_PAIR_SEGMENTS,
     PairModel,
     effective_segments,
     pair_nll,
@@ -221,10 +220,10 @@ class VehicleReference:
         An element with a larger window error is not diagnosable there.
     level : float
         Of the reported factor intervals.
-    transmissibility : dict of str -> (float, float, float)
-        Per element the ln factor, its standard error and tau that the reference run's
-        transmissibility reads (the table's ``transmissibility_log``,
-        ``transmissibility_se_log``, ``transmissibility_tau_log``;
+    transmissibility : dict of str -> (float, float)
+        Per element the ln factor and its standard error that the reference run's
+        transmissibility reads (the table's ``transmissibility_log`` and
+        ``transmissibility_se_log``;
         :attr:`~ridepsd.estimation.identify.VehicleIdentification.transmissibility`): the
         window's own transmissibility reading of those elements (the secondary
         suspension's) is tested against it in place of the auto-spectra's. Empty:
@@ -265,7 +264,6 @@ class VehicleReference:
                 pair[key] = (
                     float(read["transmissibility_log"]),
                     float(read["transmissibility_se_log"]),
-                    float(read.get("transmissibility_tau_log", 0.0)),
                 )
         return cls(se_log=se, bend_se=bend, transmissibility=pair, **kwargs)
 
@@ -415,10 +413,7 @@ class VehicleReference:
         (:attr:`~ridepsd.estimation.identify.VehicleIdentification.transmissibility`);
         None when the window's reading is no sharper than ``max_se`` (few segments at
         speed: the auto-spectra decide then)."""
-        x_ref, se_mean, tau = self.transmissibility[key]
-        # the reading's error over the run's speeds and its spread between them (the
-        # identified car's other errors project on the element differently at each)
-        se_ref = float(np.hypot(se_mean, tau))
+        x_ref, se_ref = self.transmissibility[key]
         x_raw, curvature = _minimum(profile)
         # the window's own error at its minimum: under a change the F law's heavy tails
         # flatten the profile at the reference, which says nothing of what the window sees
@@ -503,6 +498,13 @@ PAIR_MODEL_ERROR = 0.05
 # best element 0.7-5.0 on windows with the channels' phases, healthy or faulty, 120-210
 # on a record synthesised without them
 MAX_WINDOW_PAIR_CHI2 = 10.0
+# fewest segments of one bin grid a window's transmissibility is read from: one segment
+# is coherent by itself (no residual to estimate the variance from); from two on the F
+# law of pair_nll weighs what few segments show. A window across a change of speed holds
+# two bin grids of two or three sections' segments each: with at least four per grid
+# (as the identification, whose likelihood takes the variance as known) such windows
+# fell back to the auto-spectra, and half the stiffer spring's missed windows were these
+MIN_WINDOW_PAIR_SEGMENTS = 2
 
 
 def _pair_profile(window: list) -> np.ndarray | None:
@@ -519,10 +521,9 @@ def _pair_profile(window: list) -> np.ndarray | None:
             groups.setdefault((c.x, c.y, c.nperseg, c.sample_rate_hz), []).append(e)
     total, scatter, bins = None, 0.0, 0
     for members in groups.values():
-        # the residual's variance is estimated from the segments themselves: with fewer
-        # than MIN_PAIR_SEGMENTS it is no estimate (one segment is coherent by itself)
+        # the residual's variance is estimated from the segments themselves
         segments = sum(e.pair.cross.segments for e in members)
-        if segments < MIN_PAIR_SEGMENTS:
+        if segments < MIN_WINDOW_PAIR_SEGMENTS:
             continue
         t_hat, variance = pooled_transmissibility(
             [e.pair.cross for e in members], members[0].noise_x

@@ -269,11 +269,11 @@ class VehicleIdentification:
         Per channel the standard error of its own ln roughness scale that the
         parameters' error causes, the mean over the reference sections: the same in
         every later section (:func:`carry_identification`).
-    transmissibility : dict of str -> (float, float, float)
+    transmissibility : dict of str -> (float, float)
         Per secondary element (:data:`PAIR_ELEMENTS`) what the reference run's
         transmissibility alone reads against the identified car, the rest held: ln
-        factor, its standard error, and tau, the spread between the run's speeds beyond
-        their errors (DerSimonian-Laird): what a fault window's own transmissibility
+        factor and its standard error (the run's speeds combined, widened by their
+        scatter: :func:`_pair_reading`): what a fault window's own transmissibility
         reading is compared with. Empty without the pair.
     """
 
@@ -340,11 +340,7 @@ class VehicleIdentification:
                     **(
                         dict(
                             zip(
-                                (
-                                    "transmissibility_log",
-                                    "transmissibility_se_log",
-                                    "transmissibility_tau_log",
-                                ),
+                                ("transmissibility_log", "transmissibility_se_log"),
                                 self.transmissibility[k],
                                 strict=True,
                             )
@@ -1225,10 +1221,16 @@ PAIR_ELEMENTS = ("secondary_stiffness", "secondary_damping")
 
 
 def _pair_reading(problem: _Problem, x: np.ndarray) -> dict:
-    """Per element of :data:`PAIR_ELEMENTS` (ln factor, se, tau) that the reference's
+    """Per element of :data:`PAIR_ELEMENTS` (ln factor, se) that the reference's
     transmissibility alone reads against the car at ``x``, the rest held
     (:attr:`VehicleIdentification.transmissibility`): one Gauss-Newton step per bin grid
-    (about one speed), the grids combined by DerSimonian-Laird."""
+    (about one speed), the grids' readings combined by their inverse variances, the
+    error widened by the Birge ratio sqrt(q / (k - 1)) when they scatter more than their
+    errors say (q the weighted squares about the mean of k readings). A random-effects
+    variance (DerSimonian-Laird) in its place is estimated from k = 3 speeds: one
+    reading 2 sigma out gave tau 0.08 in ln factor, a stiffer spring's windows fell
+    under their threshold with it (22 of 36), while the same car's healthy 2 km stretches
+    at 11 speeds read the spring within their errors of one value."""
     if not problem.pairs:
         return {}
     r, jr = problem.pair_residual(x), problem.pair_jacobian(x)
@@ -1244,21 +1246,20 @@ def _pair_reading(problem: _Problem, x: np.ndarray) -> dict:
             information = float(jr[rows, i] @ jr[rows, i])
             if information > 0:
                 reads.append((-float(jr[rows, i] @ r[rows]) / information, 1.0 / information))
-        if not reads:
-            continue
-        xs, vs = np.array(reads).T
-        w = 1.0 / vs
-        mean = np.sum(w * xs) / np.sum(w)
-        q = float(np.sum(w * (xs - mean) ** 2))
-        spread = np.sum(w) - np.sum(w**2) / np.sum(w)
-        tau2 = max(0.0, (q - (len(xs) - 1)) / spread) if spread > 0 else 0.0
-        w = 1.0 / (vs + tau2)
-        out[key] = (
-            float(np.sum(w * xs) / np.sum(w)),
-            float(np.sqrt(1.0 / np.sum(w))),
-            float(np.sqrt(tau2)),
-        )
+        if reads:
+            out[key] = _combined_reading(*np.array(reads).T)
     return out
+
+
+def _combined_reading(xs: np.ndarray, variances: np.ndarray) -> tuple[float, float]:
+    """(mean, se) of readings ``xs`` (k,) with ``variances`` (k,): the inverse-variance
+    mean, its error widened by the Birge ratio sqrt(q / (k - 1)) when q, the weighted
+    squares about the mean, exceeds its expectation k - 1."""
+    w = 1.0 / variances
+    mean = float(np.sum(w * xs) / np.sum(w))
+    q = float(np.sum(w * (xs - mean) ** 2))
+    birge = max(1.0, q / (xs.size - 1)) if xs.size > 1 else 1.0
+    return mean, float(np.sqrt(birge / np.sum(w)))
 
 
 def _parameter_error(problem: _Problem, cov_x, d, t) -> dict:
