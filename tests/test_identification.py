@@ -673,6 +673,41 @@ def test_a_window_across_a_change_of_speed_reads_the_spring_from_both_speeds():
     assert all(s.diagnosis.element == "secondary_stiffness" for s in flagged)
 
 
+def test_an_onset_at_a_change_of_speed_is_named_in_the_windows_across_it():
+    # the secondary damper halved where 80 km/h turns to 160 km/h: the two windows that
+    # hold healthy sections at one speed and faulty ones at the other read the damper
+    # from the two grids apart (-0.7 against 0.0, errors about 0.02), and summed, the
+    # healthy grid's heavier, they would read no change; from the auto-spectra, which
+    # weigh the sections as they come, the damper is named there as in the windows after
+    params = monitor_parameters()
+    car = apply_factors(params, {"secondary_damping": 0.5})
+    route = [
+        RouteSection(v / 3.6, ROUTE_THETAS[k % len(ROUTE_THETAS)])
+        for k, v in enumerate((80,) * 5 + (160,) * 5)
+    ]
+    record, _ = synthesize_route(
+        route,
+        moving_gains(params),
+        channels=CHANNELS,
+        noise_psd=NOISE,
+        seed=62,
+        onset=(5, moving_gains(car)),
+        phase=(params, car),
+    )
+    reference = VehicleReference(
+        se_log=dict.fromkeys(ELEMENTS, 0.02),
+        transmissibility={"secondary_stiffness": (0.0, 0.04), "secondary_damping": (0.0, 0.01)},
+    )
+    options = EstimatorOptions(noise_psd=NOISE, reference=reference)
+    sections = estimate_sections(
+        section_spectra(record), moving_gains(params), params, options=options
+    ).sections
+    across = [sections[6], sections[7]]  # 3 + 2 and 2 + 3 sections of the two speeds
+    assert all(s.fault and s.diagnosis.flagged for s in across)
+    assert all(s.diagnosis.element == "secondary_damping" for s in across)
+    assert all(0.5 < s.diagnosis.factor < 1.0 for s in across)
+
+
 def test_the_healthy_cars_transmissibility_flags_no_window():
     # the same windows of the healthy car: its spring read within three of its errors
     # of 1 (each window's error about 0.09 with the reference's)

@@ -333,12 +333,14 @@ class VehicleReference:
         j = np.sum([e.score_variance for e in window], axis=0) + _persistent_variance(window)
         ratio = np.divide(j, h, out=np.ones_like(h), where=h > 0)  # sandwich J / H
         z_level = scipy.stats.norm.ppf(0.5 + self.level / 2)
-        pair_profile = _pair_profile(window)
+        grids = _pair_profiles(window)
         diagnosable = []
         rows = []
         for i, key in enumerate(self.elements):
-            if pair_profile is not None and key in self.transmissibility:
-                row = self._pair_row(key, pair_profile[i])
+            # a window whose bin grids (speeds) read the element apart has changed
+            # within it: its auto-spectra weigh the sections as they come
+            if grids and key in self.transmissibility and _grids_agree([g[i] for g in grids]):
+                row = self._pair_row(key, np.sum([g[i] for g in grids], axis=0))
                 # where the window's transmissibility does not see the element (few
                 # segments at speed), its auto-spectra still may
                 if row is not None:
@@ -494,7 +496,7 @@ def _pair_evidence(section, transfer: TransferGrid, sets: list, options):
 # spreads 0.02-0.08 in ln factor between its speeds, and T moves about as much
 PAIR_MODEL_ERROR = 0.05
 # a window's transmissibility that no element's change explains better than this many
-# times its expected scatter is not the reference's kind (:func:`_pair_profile`): at the
+# times its expected scatter is not the reference's kind (:func:`_pair_profiles`): at the
 # best element 0.7-5.0 on windows with the channels' phases, healthy or faulty, 120-210
 # on a record synthesised without them
 MAX_WINDOW_PAIR_CHI2 = 10.0
@@ -505,21 +507,25 @@ MAX_WINDOW_PAIR_CHI2 = 10.0
 # (as the identification, whose likelihood takes the variance as known) such windows
 # fell back to the auto-spectra, and half the stiffer spring's missed windows were these
 MIN_WINDOW_PAIR_SEGMENTS = 2
+# the false-alarm rate of :func:`_grids_agree`: a window whose grids read an element
+# apart beyond it reads that element from its auto-spectra
+GRID_AGREEMENT_P = 0.001
 
 
-def _pair_profile(window: list) -> np.ndarray | None:
-    """The window's transmissibility -ln L (n_e, n_g): the sections of one bin grid
-    pooled (:func:`pooled_transmissibility`, :func:`pair_nll`), the grids' sums added;
-    None without any, or when no element's change explains it (at every grid factor of
-    every element the bins' |T^ - T|² / var exceed :data:`MAX_WINDOW_PAIR_CHI2` times
-    their mean: a record whose cross-phases are not the reference's, a sensor turned
-    over; the auto-spectra decide then, as without the pair)."""
+def _pair_profiles(window: list) -> list:
+    """The window's transmissibility -ln L per bin grid (each (n_e, n_g)): the sections
+    of one grid pooled (:func:`pooled_transmissibility`, :func:`pair_nll`); their sum is
+    the window's. Empty without any, or when no element's change explains the window's
+    (at every grid factor of every element the bins' |T^ - T|² / var exceed
+    :data:`MAX_WINDOW_PAIR_CHI2` times their mean: a record whose cross-phases are not
+    the reference's, a sensor turned over; the auto-spectra decide then, as without the
+    pair)."""
     groups: dict = {}
     for e in window:
         if e.pair is not None:
             c = e.pair.cross
             groups.setdefault((c.x, c.y, c.nperseg, c.sample_rate_hz), []).append(e)
-    total, scatter, bins = None, 0.0, 0
+    profiles, scatter, bins = [], 0.0, 0
     for members in groups.values():
         # the residual's variance is estimated from the segments themselves
         segments = sum(e.pair.cross.segments for e in members)
@@ -533,16 +539,33 @@ def _pair_profile(window: list) -> np.ndarray | None:
         # own T there
         variance = np.maximum(variance, (PAIR_MODEL_ERROR * np.abs(t_hat)) ** 2)
         model = np.mean([e.pair_values for e in members], axis=0)  # (n_e, n_g, bins)
-        nll = pair_nll(t_hat, variance, model, segments)
-        total = nll if total is None else total + nll
+        profiles.append(pair_nll(t_hat, variance, model, segments))
         m = 2.0 * (effective_segments(segments) - 1.0)  # F(2, m), mean m / (m - 2)
         scatter = scatter + np.sum(np.abs(t_hat - model) ** 2 / variance, axis=-1) * (
             (m - 2.0) / m if m > 2.0 else 1.0
         )
         bins += t_hat.size
-    if total is None or np.min(scatter / bins) > MAX_WINDOW_PAIR_CHI2:
-        return None
-    return total
+    if not profiles or np.min(scatter / bins) > MAX_WINDOW_PAIR_CHI2:
+        return []
+    return profiles
+
+
+def _grids_agree(profiles: list) -> bool:
+    """Whether one element's profiles of a window's bin grids read it alike: their
+    minima's scatter about their inverse-variance mean (q, each error from its
+    curvature) within the chi-square quantile 1 - :data:`GRID_AGREEMENT_P` of one fewer
+    degrees of freedom than grids read. A fault's onset at a change of speed leaves the
+    healthy speed's sections and the faulty one's in one window: at ``make demo``'s,
+    the halved damper read -0.69 +- 0.02 from the faulty grid's two sections against
+    0.00 +- 0.01 from the healthy grid's three (q about 700), and their sum, the healthy
+    grid's heavier, read no change."""
+    reads = [(x, 1.0 / c) for x, c in map(_minimum, profiles) if c > 0]
+    if len(reads) < 2:
+        return True
+    x, v = np.array(reads).T
+    mean = np.sum(x / v) / np.sum(1.0 / v)
+    q = float(np.sum((x - mean) ** 2 / v))
+    return q <= scipy.stats.chi2.isf(GRID_AGREEMENT_P, len(reads) - 1)
 
 
 def _persistent_variance(window: list) -> np.ndarray | float:
