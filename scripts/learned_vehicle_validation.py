@@ -164,16 +164,15 @@ def synthesize(car, channels, sections, seed):
     )
 
 
-def one_vehicle(seed, args, base, base_gains, channels):
-    noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
-    estimator = EstimatorOptions(noise_psd=noise, fault_window=args.fault_window)
-    factors = random_vehicle(seed)
-    car = apply_factors(base, factors)
+def learned_car(seed, channels, base, estimator, reference_speeds_kmh=REFERENCE_SPEEDS_KMH):
+    """(car, identification, CPU s) of vehicle ``seed``: its parameters drawn, its 2.4 km
+    reference run (roughness known) identified against the nominal moving model."""
+    car = apply_factors(base, random_vehicle(seed))
     record, truth = reference_run(
         car,
         channels,
         length_m=2400.0,
-        speeds_kmh=args.reference_speeds_kmh,
+        speeds_kmh=reference_speeds_kmh,
         seed=seed,
         roughness_seed=500 + seed,
     )
@@ -182,12 +181,20 @@ def one_vehicle(seed, args, base, base_gains, channels):
         warnings.simplefilter("ignore", IdentificationWarning)
         found = identify_vehicle(
             section_spectra(record, IDENTIFICATION_SECTIONS),
-            base_gains,
+            moving_gains(base),
             base,
             thetas=truth.theta,
             estimator=estimator,
         )
-    identify_s = time.process_time() - start
+    return car, found, time.process_time() - start
+
+
+def one_vehicle(seed, args, base, base_gains, channels):
+    noise = {c: DEFAULT_NOISE_PSD[c] for c in channels}
+    estimator = EstimatorOptions(noise_psd=noise, fault_window=args.fault_window)
+    car, found, identify_s = learned_car(
+        seed, channels, base, estimator, reference_speeds_kmh=args.reference_speeds_kmh
+    )
     learned = found.params
     learned_gains = moving_gains(learned)
     reference = VehicleReference.from_table(found.identification_table())

@@ -21,18 +21,14 @@ the Birge ratio, no random effect between speeds).
 from __future__ import annotations
 
 import argparse
-import warnings
 
 import numpy as np
 
-from identification_validation import REFERENCE_SPEEDS_KMH, random_vehicle, reference_run
-from learned_vehicle_validation import route, synthesize
+from learned_vehicle_validation import learned_car, route, synthesize
 from ridepsd import monitor_parameters
-from ridepsd.errors import IdentificationWarning
 from ridepsd.estimation.diagnosis import ELEMENTS, VehicleReference
-from ridepsd.estimation.identify import IDENTIFICATION_SECTIONS, PAIR_ELEMENTS, identify_vehicle
+from ridepsd.estimation.identify import PAIR_ELEMENTS
 from ridepsd.estimation.models import moving_gains
-from ridepsd.estimation.parametric import apply_factors
 from ridepsd.estimation.roughness import EstimatorOptions
 from ridepsd.estimation.spectra import section_spectra
 from ridepsd.estimation.synthesis import DEFAULT_NOISE_PSD
@@ -71,24 +67,7 @@ def main():
     noise = {c: DEFAULT_NOISE_PSD[c] for c in CHANNELS}
     estimator = EstimatorOptions(noise_psd=noise)
     for seed in range(args.first_seed, args.first_seed + args.vehicles):
-        car = apply_factors(base, random_vehicle(seed))
-        record, truth = reference_run(
-            car,
-            CHANNELS,
-            length_m=2400.0,
-            speeds_kmh=REFERENCE_SPEEDS_KMH,
-            seed=seed,
-            roughness_seed=500 + seed,
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", IdentificationWarning)
-            found = identify_vehicle(
-                section_spectra(record, IDENTIFICATION_SECTIONS),
-                moving_gains(base),
-                base,
-                thetas=truth.theta,
-                estimator=estimator,
-            )
+        car, found, _ = learned_car(seed, CHANNELS, base, estimator)
         record, _ = synthesize(car, CHANNELS, route(args.sections, seed), seed=100 + seed)
         sections = section_spectra(record)
         options = found.estimator_options(estimator)
