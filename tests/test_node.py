@@ -217,6 +217,9 @@ def test_bad_speeds_publish_nothing_and_are_counted(harness, speed, counter):
     harness.send_speed(speed)
     assert harness.spin_until(lambda: harness.node.session.monitor.counts[counter] == 1)
     harness.settle()
+    # the monitor's own count decides (its inputs are all taken); what has reached the
+    # helper by now is only the part of a publication that a busy machine delivered
+    assert harness.node.session.monitor.counts["published"] == 0
     assert harness.received["std"] == []
 
 
@@ -235,6 +238,7 @@ def test_standstill_publishes_no_spectrum_and_says_so(harness):
     harness.send_speed(0.0)
 
     assert "standstill" in harness.next_diagnostics().message
+    assert harness.node.session.monitor.counts["published"] == 0
     assert harness.received["std"] == []
 
 
@@ -265,6 +269,7 @@ def test_nothing_is_published_before_a_class_arrives(harness):
     harness.send_speed(110 / 3.6)
     assert harness.spin_until(lambda: harness.node.session.monitor.speed_mps is not None)
     harness.settle()
+    assert harness.node.session.monitor.counts["published"] == 0
     assert harness.received["std"] == []
     assert harness.node.session.last_decision.action == "waiting"
 
